@@ -1,0 +1,1 @@
+"""Plots, robustness campaign and reports."""

@@ -1,0 +1,1 @@
+"""Pure numerical core: numpy only, never rclpy."""

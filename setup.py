@@ -1,0 +1,40 @@
+"""Packaging for auv_smc_ros (ament_python)."""
+
+from glob import glob
+import os
+
+from setuptools import find_packages, setup
+
+package_name = 'auv_smc_ros'
+
+
+def _config_files(subdir: str) -> list:
+    return sorted(p for p in glob(os.path.join('config', subdir, '*.yaml')) if os.path.isfile(p))
+
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', _config_files('')),
+        ('share/' + package_name + '/config/scenarios', _config_files('scenarios')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='auv_smc_ros developers',
+    maintainer_email='auv-smc-ros@example.org',
+    description='Sliding-mode DP and way-point tracking of underactuated AUVs (ROS 2 Jazzy).',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'simulator = auv_smc_ros.nodes.simulator:main',
+            'controller = auv_smc_ros.nodes.controller:main',
+            'supervisor = auv_smc_ros.nodes.supervisor:main',
+            'recorder = auv_smc_ros.bag.recorder_node:main',
+        ],
+    },
+)
