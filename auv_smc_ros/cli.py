@@ -1,0 +1,163 @@
+"""Command line: ``python -m auv_smc_ros <command> [options]``.
+
+Commands
+--------
+simulate   closed-loop offline run of a scenario (pure core, no ROS)
+demo       the main job of ``make demo``
+"""
+
+import argparse
+import json
+from pathlib import Path
+import sys
+from typing import List, Optional
+
+from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.metrics import trajectory_metrics
+from auv_smc_ros.core.scenario import load_scenario, Scenario
+from auv_smc_ros.core.smc import FbarForm
+
+
+class CliError(RuntimeError):
+    """A user mistake reported as one line, exit status 2."""
+
+
+def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options shared by ``simulate`` and ``mission``: scenario and plant overrides."""
+    parser.add_argument('--scenario', required=True, metavar='NAME_OR_PATH',
+                        help='scenario name in config/scenarios (paper_dp, paper_waypoints, ...) '
+                             'or a path to a scenario YAML file')
+    parser.add_argument('--disturbance', choices=['none', 'case1', 'case2', 'case3'],
+                        help='disturbance case of section 3.3, eqs. (37)-(39)')
+    parser.add_argument('--current', nargs=2, type=float, metavar=('MAGNITUDE', 'DIRECTION_DEG'),
+                        help='add a constant earth-fixed current (Remark 6): magnitude and the '
+                             'direction it flows towards, degrees from north')
+    parser.add_argument('--uncertainty', type=float, metavar='FRACTION',
+                        help='plant parameters drawn uniformly within +-FRACTION (0.2 = 20 %%)')
+    parser.add_argument('--seed', type=int, help='seed of the uncertainty draw')
+    parser.add_argument('--control-period', type=float, metavar='S',
+                        help='control period [s] (the integration step follows when larger)')
+    parser.add_argument('--fbar-form', choices=[f.value for f in FbarForm],
+                        help='beta-double-dot model: chain (corrected, default) or paper')
+    parser.add_argument('--duration', type=float, metavar='S', help='simulated time [s]')
+    parser.add_argument('--json', type=Path, metavar='FILE', help='write the metrics as JSON')
+
+
+def scenario_from_args(args: argparse.Namespace) -> Scenario:
+    """Load the scenario and apply the command-line overrides."""
+    from dataclasses import replace
+    scenario = load_scenario(args.scenario)
+    changes = {}
+    if args.disturbance is not None:
+        changes['disturbance'] = args.disturbance
+    if args.current is not None:
+        changes['current'] = tuple(args.current)
+    if args.uncertainty is not None:
+        changes['uncertainty'] = args.uncertainty
+    if args.seed is not None:
+        changes['seed'] = args.seed
+    if args.duration is not None:
+        changes['duration'] = args.duration
+    if args.control_period is not None:
+        changes['control_period'] = args.control_period
+        changes['integration_step'] = min(scenario.integration_step, args.control_period)
+        if (args.control_period / changes['integration_step']) % 1 > 1e-9:
+            changes['integration_step'] = args.control_period
+    if args.fbar_form is not None:
+        changes['controller'] = replace(scenario.controller, fbar_form=FbarForm(args.fbar_form))
+    try:
+        return scenario.with_overrides(**changes)
+    except ConfigError as err:
+        raise CliError(f'invalid option: {err}') from None
+
+
+def format_summary(name: str, metrics: dict) -> str:
+    """A few human-readable lines about a run."""
+    def fmt(value, unit=''):
+        return 'never' if value is None else f'{value:.3f}{unit}'
+    switches = ', '.join(f'{t:.2f}' for t in metrics['switch_times']) or 'none'
+    return '\n'.join([
+        f'{name}: {"REACHED" if metrics["reached"] else "NOT reached"}',
+        f'  way-point switches [s]: {switches}',
+        f'  DP law engaged: {fmt(metrics["dp_engaged_time"], " s")}   '
+        f'final ball reached: {fmt(metrics["time_to_ball"], " s")}',
+        f'  final distance {metrics["final_distance"]:.4f} m, '
+        f'final speed {metrics["final_speed"]:.2e} m/s',
+        f'  max |tau_u| {metrics["max_abs_tau_u"]:.2f} N, max |tau_r| '
+        f'{metrics["max_abs_tau_r"]:.2f} N m',
+        f'  chattering (total variation): tau_u {metrics["tv_tau_u"]:.1f} N, '
+        f'tau_r {metrics["tv_tau_r"]:.1f} N m; control energy '
+        f'{metrics["control_energy"]:.1f} N^2 s',
+    ])
+
+
+def write_json(path: Path, data: dict) -> None:
+    """Write JSON, creating the parent directory; errors become CliError."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(data, indent=2, sort_keys=True) + '\n', encoding='utf-8')
+    except OSError as err:
+        raise CliError(f'cannot write {path}: {err.strerror}') from None
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """Run a scenario offline and report its metrics."""
+    scenario = scenario_from_args(args)
+    trajectory = scenario.run()
+    metrics = trajectory_metrics(trajectory)
+    metrics['scenario'] = scenario.name
+    print(format_summary(scenario.name, metrics))
+    if args.json is not None:
+        write_json(args.json, metrics)
+    if args.trajectory is not None:
+        try:
+            args.trajectory.parent.mkdir(parents=True, exist_ok=True)
+            trajectory.to_csv(args.trajectory)
+        except OSError as err:
+            raise CliError(f'cannot write {args.trajectory}: {err.strerror}') from None
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """Offline reproduction of the paper's DP and way-point runs, with a summary."""
+    out = Path(args.out)
+    for name in ('paper_dp', 'paper_waypoints'):
+        scenario = load_scenario(name)
+        trajectory = scenario.run()
+        metrics = trajectory_metrics(trajectory)
+        metrics['scenario'] = name
+        print(format_summary(name, metrics))
+        write_json(out / f'{name}.json', metrics)
+        trajectory.to_csv(out / f'{name}.csv')
+    print(f'wrote metrics and trajectories to {out}/')
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every command."""
+    parser = argparse.ArgumentParser(prog='python -m auv_smc_ros',
+                                     description='Sliding-mode DP and way-point tracking of an '
+                                                 'underactuated AUV (Elmokadem et al. 2019).')
+    sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+    sim = sub.add_parser('simulate', help='closed-loop offline run of a scenario')
+    add_scenario_arguments(sim)
+    sim.add_argument('--trajectory', type=Path, metavar='FILE.csv',
+                     help='write time, x, y, psi, u, v, r, tau_u, tau_r, e, beta, sigma as CSV')
+    sim.set_defaults(func=cmd_simulate)
+    demo = sub.add_parser('demo', help='the main job of make demo')
+    demo.add_argument('--out', default='runs', help='output directory (default runs/)')
+    demo.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Entry point; user mistakes print one line and return 2."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (ConfigError, CliError) as err:
+        print(f'error: {err}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130

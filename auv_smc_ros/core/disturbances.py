@@ -1,0 +1,134 @@
+"""Disturbances d = (d1, d2, d3) of eq. (2): cases (37)-(39), Remark 6's current, none.
+
+Each disturbance is a callable ``d(t, x) -> ndarray (..., 3)`` of accelerations
+[m/s^2, m/s^2, rad/s^2], broadcasting over the state's leading axes. Instances are immutable.
+"""
+
+from dataclasses import dataclass
+import enum
+from typing import Optional, Sequence
+
+import numpy as np
+
+from auv_smc_ros.core.errors import ConfigError
+
+
+class DisturbanceCase(enum.Enum):
+    """The named disturbance cases of section 3.3."""
+
+    NONE = 'none'
+    CASE1 = 'case1'   #: ocean current (37)
+    CASE2 = 'case2'   #: sinusoids (38)
+    CASE3 = 'case3'   #: pulse between 10 s and 15 s (39)
+
+    @classmethod
+    def parse(cls, value) -> 'DisturbanceCase':
+        """Parse a case name, raising ConfigError naming the value."""
+        if isinstance(value, cls):
+            return value
+        try:
+            return cls(str(value).lower())
+        except ValueError:
+            raise ConfigError(f'disturbance case must be one of '
+                              f'{[c.value for c in cls]}, got {value!r}') from None
+
+
+@dataclass(frozen=True)
+class OceanCurrent:
+    """Constant irrotational current of Remark 6, eqs. (40)-(41): d = R(psi) nu_C.
+
+    Parameters
+    ----------
+    v_north, v_east : float
+        Earth-fixed current components nu_Cx, nu_Cy. Following (37) they enter (2) directly as
+        accelerations [m/s^2].
+    """
+
+    v_north: float
+    v_east: float
+
+    @classmethod
+    def from_polar(cls, magnitude: float, direction_deg: float) -> 'OceanCurrent':
+        """Current of ``magnitude`` flowing towards ``direction_deg`` (from north, clockwise)."""
+        magnitude, direction_deg = float(magnitude), float(direction_deg)
+        if not (np.isfinite(magnitude) and np.isfinite(direction_deg)) or magnitude < 0:
+            raise ConfigError('current magnitude must be finite and >= 0 and its direction '
+                              f'finite, got {magnitude!r}, {direction_deg!r}')
+        angle = np.deg2rad(direction_deg)
+        return cls(magnitude * np.cos(angle), magnitude * np.sin(angle))
+
+    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
+        """Return R(psi) nu_C, eq. (40)."""
+        psi = x[..., 2]
+        c, s = np.cos(psi), np.sin(psi)
+        return np.stack((c * self.v_north + s * self.v_east,
+                         -s * self.v_north + c * self.v_east,
+                         np.zeros_like(psi)), axis=-1)
+
+
+@dataclass(frozen=True)
+class Sinusoidal:
+    """Case 2, eq. (38): d1 = d2 = A cos(t), d3 = A sin(t)."""
+
+    amplitude: float = 0.1
+
+    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
+        """Return the disturbance at time ``t`` [s]."""
+        c, s = self.amplitude * np.cos(t), self.amplitude * np.sin(t)
+        ones = np.ones(np.shape(x)[:-1])
+        return np.stack((c * ones, c * ones, s * ones), axis=-1)
+
+
+@dataclass(frozen=True)
+class Pulse:
+    """Case 3, eq. (39): d1 = d2 = d3 = A [u_s(t - t_on) - u_s(t - t_off)]."""
+
+    amplitude: float = 0.15
+    t_on: float = 10.0
+    t_off: float = 15.0
+
+    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
+        """Return the disturbance at time ``t`` [s] (u_s(0) = 1)."""
+        level = self.amplitude * (float(t >= self.t_on) - float(t >= self.t_off))
+        return np.full(np.shape(x)[:-1] + (3,), level)
+
+
+@dataclass(frozen=True)
+class Sum:
+    """Sum of several disturbances."""
+
+    parts: tuple
+
+    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
+        """Return the sum of the parts."""
+        total = self.parts[0](t, x)
+        for part in self.parts[1:]:
+            total = total + part(t, x)
+        return total
+
+
+def make_disturbance(case='none', current: Optional[Sequence[float]] = None):
+    """Build the disturbance of a scenario, or None when there is none.
+
+    Parameters
+    ----------
+    case : str or DisturbanceCase
+        'none', 'case1', 'case2' or 'case3'.
+    current : (magnitude, direction_deg), optional
+        An additional Remark-6 current.
+    """
+    case = DisturbanceCase.parse(case)
+    parts = []
+    if case is DisturbanceCase.CASE1:
+        parts.append(OceanCurrent(0.05, 0.05))
+    elif case is DisturbanceCase.CASE2:
+        parts.append(Sinusoidal(0.1))
+    elif case is DisturbanceCase.CASE3:
+        parts.append(Pulse(0.15, 10.0, 15.0))
+    if current is not None:
+        if len(current) != 2:
+            raise ConfigError(f'current must be (magnitude, direction_deg), got {current!r}')
+        parts.append(OceanCurrent.from_polar(*current))
+    if not parts:
+        return None
+    return parts[0] if len(parts) == 1 else Sum(tuple(parts))

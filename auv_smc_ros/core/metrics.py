@@ -1,0 +1,90 @@
+"""Figures of merit of a closed-loop run (the metrics JSON of ``simulate`` and ``mission``)."""
+
+from typing import Dict
+
+import numpy as np
+
+#: Tolerance added to eps_n when judging that the final ball is reached [m].
+BALL_TOLERANCE = 0.05
+
+
+def switch_times(t: np.ndarray, sigma: np.ndarray) -> list:
+    """Times [s] at which sigma advanced, in order (repeated for multi-index jumps)."""
+    steps = np.diff(np.asarray(sigma, dtype=np.int64))
+    times = []
+    for k in np.flatnonzero(steps > 0):
+        times.extend([float(t[k + 1])] * int(steps[k]))
+    return times
+
+
+def total_variation(signal: np.ndarray) -> float:
+    """Sum of |signal[k+1] - signal[k]|: the chattering figure [units of the signal]."""
+    signal = np.asarray(signal, dtype=float)
+    return float(np.abs(np.diff(signal)).sum()) if signal.size > 1 else 0.0
+
+
+def compute_metrics(t, state, tau, sigma, waypoints, final_radius: float,
+                    control_period: float) -> Dict[str, object]:
+    """Metrics of a run.
+
+    Parameters
+    ----------
+    t : ndarray (K,)
+        Sample times [s].
+    state : ndarray (K, 6)
+        ``[x, y, psi, u, v, r]`` samples.
+    tau : ndarray (K, 2)
+        Commands (tau_u [N], tau_r [N m]) held over each period.
+    sigma : ndarray (K,)
+        Current way-point index (0-based).
+    waypoints : ndarray (n, 2)
+        The mission's way-points [m].
+    final_radius : float
+        eps_n [m].
+    control_period : float
+        T_c [s].
+
+    Returns
+    -------
+    dict
+        ``switch_times`` [s], ``dp_engaged_time`` [s] or None, ``time_to_ball`` [s] or None
+        (first time the distance to p_n is within eps_n + 0.05 m), ``final_distance`` [m],
+        ``final_speed`` sqrt(u^2 + v^2) [m/s], ``max_abs_tau_u`` [N], ``max_abs_tau_r`` [N m],
+        ``tv_tau_u`` [N], ``tv_tau_r`` [N m] (total variation), ``control_energy``
+        = sum (tau_u^2 + tau_r^2) T_c [N^2 s], ``duration`` [s], ``samples`` and ``reached``
+        (every ball visited in order and the final distance within eps_n + 0.05 m at the end).
+    """
+    t = np.asarray(t, dtype=float)
+    state = np.asarray(state, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    sigma = np.asarray(sigma, dtype=np.int64)
+    waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+    last = waypoints.shape[0] - 1
+    final = waypoints[-1]
+    distance = np.hypot(state[:, 0] - final[0], state[:, 1] - final[1])
+    engaged = np.flatnonzero(sigma >= last)
+    in_ball = np.flatnonzero(distance <= final_radius + BALL_TOLERANCE)
+    final_distance = float(distance[-1])
+    visited_all = engaged.size > 0 and bool(np.all(np.diff(sigma) >= 0))
+    return {
+        'switch_times': switch_times(t, sigma),
+        'dp_engaged_time': float(t[engaged[0]]) if engaged.size else None,
+        'time_to_ball': float(t[in_ball[0]]) if in_ball.size else None,
+        'final_distance': final_distance,
+        'final_speed': float(np.hypot(state[-1, 3], state[-1, 4])),
+        'max_abs_tau_u': float(np.max(np.abs(tau[:, 0]))),
+        'max_abs_tau_r': float(np.max(np.abs(tau[:, 1]))),
+        'tv_tau_u': total_variation(tau[:, 0]),
+        'tv_tau_r': total_variation(tau[:, 1]),
+        'control_energy': float(np.sum(tau[:, 0] ** 2 + tau[:, 1] ** 2) * control_period),
+        'duration': float(t[-1] - t[0]),
+        'samples': int(t.size),
+        'reached': bool(visited_all and final_distance <= final_radius + BALL_TOLERANCE),
+    }
+
+
+def trajectory_metrics(trajectory) -> Dict[str, object]:
+    """:func:`compute_metrics` of a :class:`~auv_smc_ros.core.simulate.Trajectory`."""
+    return compute_metrics(trajectory.t, trajectory.state, trajectory.tau, trajectory.sigma,
+                           trajectory.mission.waypoints, trajectory.mission.final_radius,
+                           trajectory.control_period)

@@ -1,0 +1,300 @@
+"""Scenario files -> validated, immutable dataclasses.
+
+A scenario file is YAML (see ``config/scenarios/paper_dp.yaml``)::
+
+    name: paper_dp
+    vehicle: remus100          # a parameter file in config/ (or a path), or an inline mapping
+    mission: {waypoints: [[8, 10]], acceptance_radius: 1.0, final_radius: 0.5}
+    controller:
+      dp: {k: 1, c1: 0.5, c2: 1, W1: 1, W2: 1.5, phi: 0.001}
+      waypoint: {u_d: 0.5, c: 0.5, W1: 1, W2: 0.25, phi: 0.01}
+      bounds: {D1: 0.2, D2: 0.2, D3: 0.2}
+      lemma1: {K1: 0.3, K2: 0.3, radius: 1.0e-6}
+      fbar_form: chain
+    simulation: {duration: 60, control_period: 0.001, integration_step: 0.001,
+                 initial_state: [0, 0, 0, 0, 0, 0]}
+    disturbance: {case: none, current: null}     # current: [magnitude, direction_deg]
+    uncertainty: {fraction: 0.0, seed: 0}
+
+Every error names the file, the field and the value.
+"""
+
+from dataclasses import dataclass, field, replace
+import os
+from pathlib import Path
+from typing import Any, Mapping, Optional, Tuple, Union
+
+import numpy as np
+import yaml
+
+from auv_smc_ros.core.disturbances import DisturbanceCase, make_disturbance
+from auv_smc_ros.core.errors import ConfigError, ScenarioNotFoundError
+from auv_smc_ros.core.simulate import simulate, substeps, Trajectory
+from auv_smc_ros.core.smc import ControllerConfig, DPGains, FbarForm, WaypointGains
+from auv_smc_ros.core.vehicle import PlantParams, STATE_NAMES, VehicleParams
+from auv_smc_ros.core.waypoints import Mission
+
+PACKAGE = 'auv_smc_ros'
+
+
+def config_dir() -> Path:
+    """The package's ``config/`` directory: the source tree's, else the installed share."""
+    source = Path(__file__).resolve().parents[2] / 'config'
+    if source.is_dir():
+        return source
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory(PACKAGE)) / 'config'
+    except Exception:  # noqa: B902 - any lookup failure means: not installed
+        return Path(os.sys.prefix) / 'share' / PACKAGE / 'config'
+
+
+def _read_yaml(path: Path) -> Any:
+    try:
+        with open(path, 'r', encoding='utf-8') as stream:
+            return yaml.safe_load(stream)
+    except FileNotFoundError:
+        raise ScenarioNotFoundError(f'{path}: no such file') from None
+    except OSError as err:
+        raise ConfigError(f'{path}: cannot read ({err.strerror})') from None
+    except yaml.YAMLError as err:
+        raise ConfigError(f'{path}: not valid YAML ({err})'.replace('\n', ' ')) from None
+
+
+class _Section:
+    """Strict reader of one mapping of a file: unknown keys and wrong types are errors."""
+
+    def __init__(self, source: str, where: str, data: Any) -> None:
+        if data is None:
+            data = {}
+        if not isinstance(data, Mapping):
+            raise ConfigError(f'{source}: {where} must be a mapping, got {data!r}')
+        self.source, self.where, self.data = source, where, dict(data)
+        self.used = set()
+
+    def name(self, key: str) -> str:
+        return f'{self.where}.{key}' if self.where else key
+
+    def get(self, key: str, default: Any = None) -> Any:
+        self.used.add(key)
+        return self.data.get(key, default)
+
+    def number(self, key: str, default: Optional[float] = None) -> float:
+        value = self.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f'{self.source}: {self.name(key)} must be a number, '
+                              f'got {value!r}')
+        if not np.isfinite(value):
+            raise ConfigError(f'{self.source}: {self.name(key)} must be finite, got {value!r}')
+        return float(value)
+
+    def integer(self, key: str, default: int) -> int:
+        value = self.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f'{self.source}: {self.name(key)} must be an integer, '
+                              f'got {value!r}')
+        return int(value)
+
+    def section(self, key: str) -> '_Section':
+        return _Section(self.source, self.name(key), self.get(key))
+
+    def finish(self) -> None:
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            raise ConfigError(f'{self.source}: unknown field(s) {unknown} in '
+                              f'{self.where or "the top level"}')
+
+
+def load_vehicle_file(path: Union[str, Path]) -> VehicleParams:
+    """Read vehicle parameters from a ROS parameter file (``/**: ros__parameters: vehicle:``).
+
+    Plain files with a top-level ``vehicle:`` mapping are accepted too.
+    """
+    path = Path(path)
+    data = _read_yaml(path)
+    if isinstance(data, Mapping):
+        for node_params in data.values():
+            if isinstance(node_params, Mapping) and 'ros__parameters' in node_params:
+                params = node_params['ros__parameters'] or {}
+                if isinstance(params, Mapping) and 'vehicle' in params:
+                    data = params
+                    break
+    if not isinstance(data, Mapping) or not isinstance(data.get('vehicle'), Mapping):
+        raise ConfigError(f'{path}: no vehicle parameters found (expected '
+                          '"/**: ros__parameters: vehicle: {...}")')
+    return VehicleParams.from_mapping(data['vehicle'], source=f'{path}: vehicle')
+
+
+def resolve_vehicle(spec: Any, source: str, base: Path) -> VehicleParams:
+    """A scenario's ``vehicle`` entry: a name in config/, a path, or an inline mapping."""
+    if spec is None:
+        spec = 'remus100'
+    if isinstance(spec, Mapping):
+        return VehicleParams.from_mapping(spec, source=f'{source}: vehicle')
+    if not isinstance(spec, str):
+        raise ConfigError(f'{source}: vehicle must be a name, a path or a mapping, got {spec!r}')
+    candidates = [Path(spec), base / spec, config_dir() / f'{spec}.yaml']
+    for candidate in candidates:
+        if candidate.is_file():
+            return load_vehicle_file(candidate)
+    raise ConfigError(f'{source}: vehicle {spec!r} not found (looked for '
+                      f'{", ".join(str(c) for c in candidates)})')
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete closed-loop experiment: mission, controller, plant, timing, disturbances."""
+
+    name: str
+    mission: Mission
+    controller: ControllerConfig
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    initial_state: Tuple[float, ...] = (0.0,) * 6
+    duration: float = 60.0
+    control_period: float = 0.001
+    integration_step: float = 0.001
+    disturbance: DisturbanceCase = DisturbanceCase.NONE
+    current: Optional[Tuple[float, float]] = None
+    uncertainty: float = 0.0
+    seed: int = 0
+    description: str = ''
+
+    def __post_init__(self) -> None:
+        """Validate timing and uncertainty."""
+        substeps(self.control_period, self.integration_step)
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ConfigError(f'simulation.duration must be > 0, got {self.duration!r}')
+        if not 0.0 <= self.uncertainty < 1.0:
+            raise ConfigError(f'uncertainty.fraction must be in [0, 1), '
+                              f'got {self.uncertainty!r}')
+        if self.current is not None:
+            make_disturbance('none', self.current)
+
+    def true_vehicle(self) -> VehicleParams:
+        """The plant's parameters: nominal, or drawn within +-uncertainty for ``seed``."""
+        return self.vehicle.perturbed(self.uncertainty, self.seed)
+
+    def plant(self) -> PlantParams:
+        """True vehicle and disturbance of the plant."""
+        return PlantParams(self.true_vehicle(), make_disturbance(self.disturbance, self.current))
+
+    def with_overrides(self, **changes) -> 'Scenario':
+        """A copy with some fields replaced (e.g. ``disturbance``, ``uncertainty``, ``seed``)."""
+        if 'disturbance' in changes:
+            changes['disturbance'] = DisturbanceCase.parse(changes['disturbance'])
+        return replace(self, **changes)
+
+    def run(self) -> Trajectory:
+        """Simulate offline (:func:`auv_smc_ros.core.simulate.simulate`)."""
+        return simulate(self.mission, self.controller, self.plant(), self.initial_state,
+                        self.duration, self.control_period, self.integration_step)
+
+
+def _initial_state(value: Any, source: str) -> Tuple[float, ...]:
+    if value is None:
+        return (0.0,) * 6
+    if isinstance(value, Mapping):
+        unknown = sorted(set(value) - set(STATE_NAMES))
+        if unknown:
+            raise ConfigError(f'{source}: simulation.initial_state has unknown field(s) '
+                              f'{unknown}; expected {list(STATE_NAMES)}')
+        value = [value.get(name, 0.0) for name in STATE_NAMES]
+    if not isinstance(value, (list, tuple)) or len(value) != 6:
+        raise ConfigError(f'{source}: simulation.initial_state must be 6 numbers '
+                          f'[x, y, psi, u, v, r], got {value!r}')
+    for name, item in zip(STATE_NAMES, value):
+        if isinstance(item, bool) or not isinstance(item, (int, float)) or not np.isfinite(item):
+            raise ConfigError(f'{source}: simulation.initial_state.{name} must be a finite '
+                              f'number, got {item!r}')
+    return tuple(float(v) for v in value)
+
+
+def _waypoints(value: Any, source: str) -> np.ndarray:
+    if not isinstance(value, (list, tuple)) or not value:
+        raise ConfigError(f'{source}: mission.waypoints must be a non-empty list of [x, y], '
+                          f'got {value!r}')
+    for i, point in enumerate(value):
+        if (not isinstance(point, (list, tuple)) or len(point) != 2
+                or any(isinstance(c, bool) or not isinstance(c, (int, float)) for c in point)):
+            raise ConfigError(f'{source}: mission.waypoints[{i}] must be [x, y] numbers, '
+                              f'got {point!r}')
+    return np.array(value, dtype=float)
+
+
+def parse_scenario(data: Any, source: str = '<scenario>', base: Optional[Path] = None) -> Scenario:
+    """Validate a scenario mapping (as loaded from YAML) into a :class:`Scenario`."""
+    base = Path('.') if base is None else base
+    top = _Section(source, '', data)
+    name = top.get('name', Path(source).stem)
+    description = top.get('description', '') or ''
+    vehicle = resolve_vehicle(top.get('vehicle'), source, base)
+    try:
+        m = top.section('mission')
+        mission = Mission(_waypoints(m.get('waypoints'), source),
+                          m.number('acceptance_radius', 1.0), m.number('final_radius', 0.5))
+        m.finish()
+        c = top.section('controller')
+        d, w, b, lem = c.section('dp'), c.section('waypoint'), c.section('bounds'), \
+            c.section('lemma1')
+        dp = DPGains(**{k: d.number(k, getattr(DPGains, k))
+                        for k in ('k', 'c1', 'c2', 'W1', 'W2', 'phi')})
+        wp = WaypointGains(**{k: w.number(k, getattr(WaypointGains, k))
+                              for k in ('u_d', 'c', 'W1', 'W2', 'phi')})
+        form = c.get('fbar_form', 'chain')
+        try:
+            form = FbarForm(form)
+        except ValueError:
+            raise ConfigError(f'controller.fbar_form must be "chain" or "paper", '
+                              f'got {form!r}') from None
+        controller = ControllerConfig(
+            vehicle=vehicle, dp=dp, waypoint=wp,
+            D1=b.number('D1', 0.2), D2=b.number('D2', 0.2), D3=b.number('D3', 0.2),
+            K1=lem.number('K1', 0.3), K2=lem.number('K2', 0.3),
+            lemma1_radius=lem.number('radius', 1e-6), fbar_form=form)
+        for section in (d, w, b, lem, c):
+            section.finish()
+        s = top.section('simulation')
+        control_period = s.number('control_period', 0.001)
+        timing = dict(duration=s.number('duration', 60.0), control_period=control_period,
+                      integration_step=s.number('integration_step', control_period),
+                      initial_state=_initial_state(s.get('initial_state'), source))
+        s.finish()
+        dist = top.section('disturbance')
+        case = DisturbanceCase.parse(dist.get('case', 'none'))
+        current = dist.get('current')
+        if current is not None:
+            if not isinstance(current, (list, tuple)) or len(current) != 2:
+                raise ConfigError(f'disturbance.current must be [magnitude, direction_deg], '
+                                  f'got {current!r}')
+            current = (float(current[0]), float(current[1]))
+        dist.finish()
+        unc = top.section('uncertainty')
+        fraction, seed = unc.number('fraction', 0.0), unc.integer('seed', 0)
+        unc.finish()
+        top.finish()
+        return Scenario(name=str(name), description=str(description), mission=mission,
+                        controller=controller, vehicle=vehicle, disturbance=case,
+                        current=current, uncertainty=fraction, seed=seed, **timing)
+    except ConfigError as err:
+        message = str(err)
+        raise ConfigError(message if message.startswith(source) else f'{source}: {message}') \
+            from None
+
+
+def scenario_path(name_or_path: Union[str, Path]) -> Path:
+    """Resolve a scenario name (``paper_dp``) or a path to a file."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    candidate = config_dir() / 'scenarios' / f'{name_or_path}.yaml'
+    if candidate.is_file():
+        return candidate
+    available = sorted(p.stem for p in (config_dir() / 'scenarios').glob('*.yaml'))
+    raise ScenarioNotFoundError(f'scenario {str(name_or_path)!r} not found: not a file, and not '
+                                f'one of {available}')
+
+
+def load_scenario(name_or_path: Union[str, Path]) -> Scenario:
+    """Load and validate a scenario by name or path."""
+    path = scenario_path(name_or_path)
+    return parse_scenario(_read_yaml(path), source=str(path), base=path.parent)

@@ -1,0 +1,137 @@
+"""Closed-loop offline simulation: control period, integration step, zero-order hold.
+
+The loop at every control instant t_k = k T_c is, in this order (the lockstep order of the ROS
+nodes): the supervisor updates sigma from the measured position (42)-(44); the controller
+computes (tau_u, tau_r) for the remaining way-points; the plant integrates with RK4 over
+[t_k, t_k + T_c] in sub-steps of h with the command held constant.
+"""
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.integrate import rk4_step
+from auv_smc_ros.core.smc import control_for_plan, ControllerConfig, ControlMode
+from auv_smc_ros.core.vehicle import dynamics, PlantParams, STATE_SIZE
+from auv_smc_ros.core.waypoints import Mission, WaypointSupervisor
+
+TRAJECTORY_COLUMNS = ('time', 'x', 'y', 'psi', 'u', 'v', 'r', 'tau_u', 'tau_r', 'e', 'beta',
+                      'sigma')
+
+
+def substeps(control_period: float, integration_step: float) -> int:
+    """Number of integration sub-steps per control period (must divide it to 1e-9)."""
+    if not (np.isfinite(control_period) and control_period > 0):
+        raise ConfigError(f'control_period must be > 0, got {control_period!r}')
+    if not (np.isfinite(integration_step) and integration_step > 0):
+        raise ConfigError(f'integration_step must be > 0, got {integration_step!r}')
+    if integration_step > control_period * (1 + 1e-12):
+        raise ConfigError(f'integration_step ({integration_step!r} s) must not exceed '
+                          f'control_period ({control_period!r} s)')
+    count = int(round(control_period / integration_step))
+    if abs(count * integration_step - control_period) > 1e-9 * control_period:
+        raise ConfigError(f'control_period ({control_period!r} s) must be a whole multiple of '
+                          f'integration_step ({integration_step!r} s)')
+    return count
+
+
+def plant_step(t: float, x: np.ndarray, tau: np.ndarray, control_period: float,
+               n_substeps: int, plant: PlantParams) -> np.ndarray:
+    """Advance the plant over one control period with the command held (zero-order hold)."""
+    h = control_period / n_substeps
+    for i in range(n_substeps):
+        x = rk4_step(dynamics, t + i * h, x, tau, h, plant)
+    return x
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Sampled closed-loop run; row k is the control instant t_k (arrays of length K)."""
+
+    t: np.ndarray          #: time [s]
+    state: np.ndarray      #: (K, 6) [x, y, psi, u, v, r]
+    tau: np.ndarray        #: (K, 2) command applied over [t_k, t_k+1) [N, N m]
+    e: np.ndarray          #: distance to the current way-point [m]
+    beta: np.ndarray       #: bearing of the current way-point [rad]
+    sigma: np.ndarray      #: current way-point index (0-based)
+    mode: np.ndarray       #: ControlMode values
+    s1: np.ndarray         #: surge sliding variable
+    s2: np.ndarray         #: bearing sliding variable
+    mission: Mission
+    control_period: float
+
+    def table(self) -> np.ndarray:
+        """Rows of :data:`TRAJECTORY_COLUMNS`."""
+        return np.column_stack((self.t, self.state, self.tau, self.e, self.beta, self.sigma))
+
+    def to_csv(self, path) -> None:
+        """Write the trajectory as CSV with a header of :data:`TRAJECTORY_COLUMNS`."""
+        np.savetxt(path, self.table(), delimiter=',', header=','.join(TRAJECTORY_COLUMNS),
+                   comments='', fmt='%.10g')
+
+
+def simulate(mission: Mission, controller: ControllerConfig, plant: PlantParams,
+             initial_state, duration: float, control_period: float,
+             integration_step: Optional[float] = None) -> Trajectory:
+    """Run the closed loop for ``duration`` seconds.
+
+    Parameters
+    ----------
+    mission : Mission
+        Way-points and radii (a single point is a DP mission).
+    controller : ControllerConfig
+        Gains and the nominal model the controller uses.
+    plant : PlantParams
+        The true vehicle (possibly perturbed) and its disturbance.
+    initial_state : array_like, shape (6,)
+        ``[x, y, psi, u, v, r]`` at t = 0.
+    duration : float
+        Simulated time [s].
+    control_period : float
+        T_c [s]; the command is held over each period.
+    integration_step : float, optional
+        RK4 step h [s], a divisor of T_c (default T_c).
+
+    Returns
+    -------
+    Trajectory
+        Samples at t_k = k T_c, k = 0 .. round(duration / T_c).
+    """
+    n_sub = substeps(control_period, control_period if integration_step is None
+                     else integration_step)
+    x = np.array(initial_state, dtype=float).reshape(STATE_SIZE)
+    if not np.all(np.isfinite(x)):
+        raise ConfigError(f'initial_state must be finite, got {x.tolist()!r}')
+    if not (np.isfinite(duration) and duration > 0):
+        raise ConfigError(f'duration must be > 0, got {duration!r}')
+    steps = int(round(duration / control_period))
+    rows = steps + 1
+    t_log = np.arange(rows) * control_period
+    state_log = np.empty((rows, STATE_SIZE))
+    tau_log = np.empty((rows, 2))
+    aux = np.empty((rows, 4))
+    sigma_log = np.empty(rows, dtype=np.int64)
+    mode_log = np.empty(rows, dtype=np.int64)
+    supervisor = WaypointSupervisor(mission)
+    tau = np.zeros(2)
+    for k in range(rows):
+        t = t_log[k]
+        sigma = supervisor.update(t, x[:2])
+        out = control_for_plan(x, supervisor.plan, mission.final_radius, controller)
+        tau = np.array((out.tau_u, out.tau_r), dtype=float)
+        state_log[k] = x
+        tau_log[k] = tau
+        aux[k] = (out.e, out.beta, out.s1, out.s2)
+        sigma_log[k] = sigma
+        mode_log[k] = int(out.mode)
+        if k < steps:
+            x = plant_step(t, x, tau, control_period, n_sub, plant)
+    return Trajectory(t_log, state_log, tau_log, aux[:, 0].copy(), aux[:, 1].copy(), sigma_log,
+                      mode_log, aux[:, 2].copy(), aux[:, 3].copy(), mission,
+                      float(control_period))
+
+
+__all__ = ['ControlMode', 'plant_step', 'simulate', 'substeps', 'Trajectory',
+           'TRAJECTORY_COLUMNS']

@@ -1,0 +1,341 @@
+"""Sliding-mode control laws: dynamic positioning (14)-(18) with Lemma 1, way-point law (45)-(48).
+
+All laws broadcast over a leading vehicle axis: ``x`` of shape ``(6,)`` or ``(N, 6)``, target of
+shape ``(2,)`` or ``(N, 2)``. The controller uses the *nominal* vehicle parameters it is given;
+the plant may differ (model uncertainty).
+
+Erratum (PAPER_NOTES 1): the paper's beta-double-dot (4), (6), (7) divides the ``u_dot`` and
+``v_dot`` terms by ``e**2`` instead of ``e`` and drops the ``tau_u`` term that ``u_dot`` contains.
+The default :attr:`FbarForm.CHAIN` uses the exact chain rule of (5)::
+
+    beta_ddot = [e beta_dot (u cos b + v sin b) - e_dot (u sin b - v cos b)] / e**2
+                + (sin b u_dot - cos b v_dot) / e - r_dot
+
+so f_bar includes ``M1 sin(b)/e (X_u u + a1 v r + tau_u)`` and the switching gain of (18)/(48) is
+``D1/e + D2/e + D3``. :attr:`FbarForm.PAPER` reproduces the printed (7) and gain literally.
+"""
+
+from dataclasses import dataclass, field
+import enum
+from typing import NamedTuple
+
+import numpy as np
+
+from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.geometry import error_coordinates, error_rates
+from auv_smc_ros.core.vehicle import VehicleParams
+
+
+class FbarForm(enum.Enum):
+    """Which beta-double-dot model the yaw laws cancel (PAPER_NOTES erratum 1)."""
+
+    CHAIN = 'chain'
+    PAPER = 'paper'
+
+
+class ControlMode(enum.IntEnum):
+    """What the controller is doing; the integer values are published in diagnostics."""
+
+    HOLD = 0       #: no plan, or disabled: zero wrench
+    WAYPOINT = 1   #: transit law (45)-(48)
+    DP = 2         #: dynamic-positioning law (17)-(18), e != 0 branch
+    LEMMA1 = 3     #: e = 0 branch of (17)-(18), Lemma 1 (9)-(10)
+
+
+def _positive(name: str, value: float) -> float:
+    value = float(value)
+    if not np.isfinite(value) or value <= 0.0:
+        raise ConfigError(f'{name} must be a finite number > 0, got {value!r}')
+    return value
+
+
+def _non_negative(name: str, value: float) -> float:
+    value = float(value)
+    if not np.isfinite(value) or value < 0.0:
+        raise ConfigError(f'{name} must be a finite number >= 0, got {value!r}')
+    return value
+
+
+@dataclass(frozen=True)
+class DPGains:
+    """Gains of the DP law (15)-(18).
+
+    Parameters
+    ----------
+    k : float
+        Slope of the tanh surge reference in (15) [1/m].
+    c1 : float
+        Surge speed far from the goal (Remark 3) [m/s].
+    c2 : float
+        Bearing surface slope in (16) [1/s].
+    W1, W2 : float
+        Reaching gains [m/s^2], [rad/s^2].
+    phi : float
+        Boundary-layer half-width of sat (36) [units of S].
+    """
+
+    k: float = 1.0
+    c1: float = 0.5
+    c2: float = 1.0
+    W1: float = 1.0
+    W2: float = 1.5
+    phi: float = 0.05
+
+    def __post_init__(self) -> None:
+        """Validate every gain is finite and positive."""
+        for name in ('k', 'c1', 'c2', 'W1', 'W2', 'phi'):
+            _positive(f'dp.{name}', getattr(self, name))
+
+
+@dataclass(frozen=True)
+class WaypointGains:
+    """Gains of the way-point law (45)-(48).
+
+    Parameters
+    ----------
+    u_d : float
+        Desired constant surge speed (45) [m/s].
+    c : float
+        Bearing surface slope (46) [1/s].
+    W1, W2 : float
+        Reaching gains W1_bar [m/s^2] and W2_bar [rad/s^2].
+    phi : float
+        Boundary-layer half-width of sat (36).
+    """
+
+    u_d: float = 0.5
+    c: float = 0.5
+    W1: float = 1.0
+    W2: float = 0.25
+    phi: float = 0.05
+
+    def __post_init__(self) -> None:
+        """Validate every gain is finite and positive."""
+        for name in ('u_d', 'c', 'W1', 'W2', 'phi'):
+            _positive(f'waypoint.{name}', getattr(self, name))
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Everything the control laws need.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+        Nominal model used by the controller.
+    dp, waypoint : DPGains, WaypointGains
+        Gains of the two laws.
+    D1, D2, D3 : float
+        Disturbance bounds |d_i| <= D_i [m/s^2, m/s^2, rad/s^2] (PAPER_NOTES 3: 0.2 each).
+    K1, K2 : float
+        Lemma-1 gains, K1 > D1 and K2 > D3 (PAPER_NOTES 3: 0.3 each).
+    lemma1_radius : float
+        Below this distance [m] the e = 0 branch (Lemma 1) is used (PAPER_NOTES 4).
+    fbar_form : FbarForm
+        Chain-rule (default) or the paper's printed f_bar.
+    """
+
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    dp: DPGains = field(default_factory=DPGains)
+    waypoint: WaypointGains = field(default_factory=WaypointGains)
+    D1: float = 0.2
+    D2: float = 0.2
+    D3: float = 0.2
+    K1: float = 0.3
+    K2: float = 0.3
+    lemma1_radius: float = 1e-6
+    fbar_form: FbarForm = FbarForm.CHAIN
+
+    def __post_init__(self) -> None:
+        """Validate bounds and Lemma-1 gains (K1 > D1, K2 > D3)."""
+        for name in ('D1', 'D2', 'D3'):
+            _non_negative(name, getattr(self, name))
+        for name in ('K1', 'K2', 'lemma1_radius'):
+            _positive(name, getattr(self, name))
+        if self.K1 <= self.D1:
+            raise ConfigError(f'K1 must exceed D1 (Lemma 1), got K1={self.K1!r}, D1={self.D1!r}')
+        if self.K2 <= self.D3:
+            raise ConfigError(f'K2 must exceed D3 (Lemma 1), got K2={self.K2!r}, D3={self.D3!r}')
+        if not isinstance(self.fbar_form, FbarForm):
+            raise ConfigError(f'fbar_form must be an FbarForm, got {self.fbar_form!r}')
+
+
+class ControlOutput(NamedTuple):
+    """Result of a control law (arrays broadcast like the state's leading axes)."""
+
+    tau_u: np.ndarray   #: surge force [N]
+    tau_r: np.ndarray   #: yaw torque [N m]
+    mode: np.ndarray    #: ControlMode value(s)
+    e: np.ndarray       #: distance to the target [m]
+    beta: np.ndarray    #: bearing of the target [rad]
+    s1: np.ndarray      #: surge sliding variable S1 (15) or S1_bar (45) [m/s]
+    s2: np.ndarray      #: bearing sliding variable S2 (16) or S2_bar (46) [rad/s]
+
+
+def sat(s, phi: float):
+    """Boundary-layer saturation (36): ``sat(s) = clip(s / phi, -1, 1)``, replacing sign(s)."""
+    return np.clip(s / phi, -1.0, 1.0)
+
+
+def fbar(x: np.ndarray, e_safe, beta, e_dot, beta_dot, tau_u, vehicle: VehicleParams,
+         form: FbarForm = FbarForm.CHAIN):
+    """Drift term f_bar of beta_ddot = f_bar + g_bar tau_r + disturbance terms, eqs. (6)-(7).
+
+    Parameters
+    ----------
+    x : ndarray, shape (..., 6)
+        State.
+    e_safe, beta, e_dot, beta_dot : array_like
+        Error coordinates and rates, eqs. (3), (5); ``e_safe`` > 0.
+    tau_u : array_like
+        Surge force [N] that will be applied with the yaw torque (used by the chain form only).
+    vehicle : VehicleParams
+        Model parameters.
+    form : FbarForm
+        :attr:`FbarForm.CHAIN` (exact, default) or :attr:`FbarForm.PAPER` (as printed).
+
+    Returns
+    -------
+    array_like
+        f_bar [rad/s^2].
+    """
+    u, v, r = x[..., 3], x[..., 4], x[..., 5]
+    cos_b, sin_b = np.cos(beta), np.sin(beta)
+    kinematic = (e_safe * beta_dot * (u * cos_b + v * sin_b)
+                 - e_dot * (u * sin_b - v * cos_b)) / e_safe ** 2
+    sway = vehicle.M2 * (vehicle.Y_v * v + vehicle.a2 * u * r)
+    yaw = vehicle.M3 * (vehicle.N_r * r + vehicle.a3 * u * v)
+    if form is FbarForm.CHAIN:
+        surge = vehicle.M1 * (vehicle.X_u * u + vehicle.a1 * v * r + tau_u)
+        return kinematic + (sin_b * surge - cos_b * sway) / e_safe - yaw
+    surge = vehicle.M1 * (vehicle.X_u * u + vehicle.a1 * v * r)
+    return kinematic + (sin_b * surge - cos_b * sway) / e_safe ** 2 - yaw
+
+
+def g_bar(vehicle: VehicleParams):
+    """Input gain of beta_ddot in tau_r, eq. (8): g_bar = -M3 [1/(kg m^2)]."""
+    return -vehicle.M3
+
+
+def bearing_switching_gain(e_safe, config: ControllerConfig):
+    """Bound of the disturbance terms of beta_ddot: D1/e + D2/e + D3 (paper form: over e^2)."""
+    power = 1 if config.fbar_form is FbarForm.CHAIN else 2
+    return (config.D1 + config.D2) / e_safe ** power + config.D3
+
+
+def _yaw_law(x, e_safe, beta, e_dot, beta_dot, tau_u, slope, w2, phi, config):
+    """Yaw torque of (18)/(48) and the bearing surface S2 = beta_dot + slope * beta."""
+    vehicle = config.vehicle
+    s2 = beta_dot + slope * beta
+    gain = bearing_switching_gain(e_safe, config) + w2
+    f = fbar(x, e_safe, beta, e_dot, beta_dot, tau_u, vehicle, config.fbar_form)
+    tau_r = (-f - slope * beta_dot - gain * sat(s2, phi)) / g_bar(vehicle)
+    return tau_r, s2
+
+
+def lemma1_law(x: np.ndarray, config: ControllerConfig):
+    """The e = 0 branch, Lemma 1 eqs. (9)-(10): drive u and r to zero.
+
+    sign() is replaced by the DP boundary layer sat(., phi) as everywhere else (Remark 5).
+    Returns ``(tau_u, tau_r)``.
+    """
+    vehicle, phi = config.vehicle, config.dp.phi
+    u, v, r = x[..., 3], x[..., 4], x[..., 5]
+    tau_u = -vehicle.X_u * u - vehicle.a1 * v * r - config.K1 / vehicle.M1 * sat(u, phi)
+    tau_r = -vehicle.N_r * r - vehicle.a3 * u * v - config.K2 / vehicle.M3 * sat(r, phi)
+    return tau_u, tau_r
+
+
+def dp_control(x: np.ndarray, target: np.ndarray, eps: float,
+               config: ControllerConfig) -> ControlOutput:
+    """Dynamic-positioning law, eqs. (14)-(18), with the Lemma-1 branch for e ~ 0.
+
+    Parameters
+    ----------
+    x : ndarray, shape (..., 6)
+        Measured state.
+    target : ndarray, shape (..., 2)
+        Goal ``(xd, yd)`` [m].
+    eps : float
+        Radius of the goal neighbourhood (14) [m].
+    config : ControllerConfig
+        Gains and nominal model.
+
+    Returns
+    -------
+    ControlOutput
+        Commands, mode (DP or LEMMA1), e, beta, S1 (15) and S2 (16).
+    """
+    x = np.asarray(x, dtype=float)
+    target = np.asarray(target, dtype=float)
+    vehicle, gains = config.vehicle, config.dp
+    e, beta = error_coordinates(x, target)
+    at_goal = e < config.lemma1_radius
+    e_safe = np.where(at_goal, 1.0, e)
+    e_dot, beta_dot = error_rates(x, e, beta, e_safe)
+    u, v, r = x[..., 3], x[..., 4], x[..., 5]
+    e_tilde = e - eps                                                # (14)
+    th = np.tanh(gains.k * e_tilde)
+    s1 = u - gains.c1 * th                                           # (15)
+    sech2 = 1.0 - th * th
+    tau_u = (-vehicle.X_u * u - vehicle.a1 * v * r                   # (17), e != 0
+             + (gains.c1 * gains.k * e_dot * sech2
+                - (config.D1 + gains.W1) * sat(s1, gains.phi)) / vehicle.M1)
+    tau_r, s2 = _yaw_law(x, e_safe, beta, e_dot, beta_dot, tau_u, gains.c2, gains.W2,
+                         gains.phi, config)                          # (16), (18)
+    if np.any(at_goal):
+        tau_u0, tau_r0 = lemma1_law(x, config)
+        tau_u = np.where(at_goal, tau_u0, tau_u)
+        tau_r = np.where(at_goal, tau_r0, tau_r)
+    mode = np.where(at_goal, int(ControlMode.LEMMA1), int(ControlMode.DP))
+    return ControlOutput(tau_u, tau_r, mode, e, beta, s1, s2)
+
+
+def waypoint_control(x: np.ndarray, target: np.ndarray,
+                     config: ControllerConfig) -> ControlOutput:
+    """Way-point (transit) law, eqs. (45)-(48), towards the current way-point p_sigma.
+
+    The law is used while the vehicle is outside the way-point's ball (e >= eps_i > 0); for
+    safety the Lemma-1 branch is still taken below ``lemma1_radius``.
+    """
+    x = np.asarray(x, dtype=float)
+    target = np.asarray(target, dtype=float)
+    vehicle, gains = config.vehicle, config.waypoint
+    e, beta = error_coordinates(x, target)
+    at_goal = e < config.lemma1_radius
+    e_safe = np.where(at_goal, 1.0, e)
+    e_dot, beta_dot = error_rates(x, e, beta, e_safe)
+    u, v, r = x[..., 3], x[..., 4], x[..., 5]
+    s1 = u - gains.u_d                                               # (45)
+    tau_u = (-vehicle.X_u * u - vehicle.a1 * v * r
+             - (config.D1 + gains.W1) * sat(s1, gains.phi) / vehicle.M1)   # (47)
+    tau_r, s2 = _yaw_law(x, e_safe, beta, e_dot, beta_dot, tau_u, gains.c, gains.W2,
+                         gains.phi, config)                          # (46), (48)
+    if np.any(at_goal):
+        tau_u0, tau_r0 = lemma1_law(x, config)
+        tau_u = np.where(at_goal, tau_u0, tau_u)
+        tau_r = np.where(at_goal, tau_r0, tau_r)
+    mode = np.where(at_goal, int(ControlMode.LEMMA1), int(ControlMode.WAYPOINT))
+    return ControlOutput(tau_u, tau_r, mode, e, beta, s1, s2)
+
+
+def hold_output(x: np.ndarray) -> ControlOutput:
+    """Zero wrench (empty plan or disabled controller)."""
+    zeros = np.zeros(np.shape(x)[:-1])
+    return ControlOutput(zeros, zeros, np.full(zeros.shape, int(ControlMode.HOLD)),
+                         zeros, zeros, zeros, zeros)
+
+
+def control_for_plan(x: np.ndarray, plan: np.ndarray, final_radius: float,
+                     config: ControllerConfig) -> ControlOutput:
+    """Pick the law for the remaining way-points, as the controller node does (Theorem 2).
+
+    More than one point left: way-point law towards ``plan[0]``; exactly one: DP law towards it
+    with radius ``final_radius``; none: zero wrench.
+    """
+    plan = np.asarray(plan, dtype=float).reshape(-1, 2)
+    if plan.shape[0] == 0:
+        return hold_output(np.asarray(x, dtype=float))
+    if plan.shape[0] == 1:
+        return dp_control(x, plan[0], final_radius, config)
+    return waypoint_control(x, plan[0], config)

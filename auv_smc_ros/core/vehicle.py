@@ -1,0 +1,234 @@
+"""Vehicle parameters and the 3-DOF horizontal-plane model, eqs. (1)-(2).
+
+State vector ``x = [x, y, psi, u, v, r]`` (Fossen's eta = (x, y, psi) in the earth-fixed NED frame
+{n} [m, m, rad], nu = (u, v, r) in the body-fixed FRD frame {b} [m/s, m/s, rad/s]).
+Input ``tau = [tau_u, tau_r]``: surge force [N] and yaw torque [N m]; sway is unactuated.
+
+Every function here broadcasts: ``x`` may have shape ``(6,)`` or ``(N, 6)``, and the fields of
+:class:`VehicleParams` may be floats or arrays of shape ``(N,)`` (one vehicle each, as in the Monte
+Carlo batch).
+"""
+
+from dataclasses import dataclass, fields, replace
+from functools import cached_property
+import math
+from typing import Callable, Mapping, Optional, Union
+
+import numpy as np
+
+from auv_smc_ros.core.errors import ConfigError
+
+ArrayLike = Union[float, np.ndarray]
+
+STATE_NAMES = ('x', 'y', 'psi', 'u', 'v', 'r')
+STATE_SIZE = 6
+
+#: Physical parameters perturbed by the uncertainty model (the length is geometry, not dynamics).
+UNCERTAIN_FIELDS = ('m', 'Iz', 'X_udot', 'Y_vdot', 'N_rdot', 'X_u', 'Y_v', 'N_r')
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Rigid-body, added-mass and linear-damping parameters of the horizontal-plane model.
+
+    Parameters
+    ----------
+    m : float
+        Mass [kg].
+    Iz : float
+        Moment of inertia about the body z axis [kg m^2].
+    X_udot, Y_vdot : float
+        Surge and sway added mass [kg] (negative by SNAME convention).
+    N_rdot : float
+        Yaw added inertia [kg m^2] (negative).
+    X_u, Y_v : float
+        Linear surge and sway damping [kg/s] (negative).
+    N_r : float
+        Linear yaw damping [kg m^2/s] (negative).
+    length : float
+        Vehicle length [m] (used for plots and default radii only).
+    """
+
+    m: ArrayLike = 30.48
+    Iz: ArrayLike = 3.45
+    X_udot: ArrayLike = -0.93
+    Y_vdot: ArrayLike = -35.5
+    N_rdot: ArrayLike = -4.88
+    X_u: ArrayLike = -8.81
+    Y_v: ArrayLike = -65.5
+    N_r: ArrayLike = -6.74
+    length: float = 1.6
+
+    def __post_init__(self) -> None:
+        """Check every value is finite and the inertias M1..M3 are positive."""
+        for f in fields(self):
+            value = np.asarray(getattr(self, f.name), dtype=float)
+            if not np.all(np.isfinite(value)):
+                raise ConfigError(f'vehicle parameter {f.name} must be finite, got {value!r}')
+        for name, value in (('m - X_udot', self.inv_M1), ('m - Y_vdot', self.inv_M2),
+                            ('Iz - N_rdot', self.inv_M3)):
+            if np.any(np.asarray(value) <= 0.0):
+                raise ConfigError(f'vehicle parameters give {name} = {value!r}; it must be > 0 '
+                                  '(check m, Iz and the added-mass terms)')
+        if np.any(np.asarray(self.length) <= 0.0):
+            raise ConfigError(f'vehicle parameter length must be > 0, got {self.length!r}')
+
+    # Derived quantities of eq. (2).
+    @cached_property
+    def inv_M1(self) -> ArrayLike:
+        """Surge inertia m - X_udot [kg]."""
+        return self.m - self.X_udot
+
+    @cached_property
+    def inv_M2(self) -> ArrayLike:
+        """Sway inertia m - Y_vdot [kg]."""
+        return self.m - self.Y_vdot
+
+    @cached_property
+    def inv_M3(self) -> ArrayLike:
+        """Yaw inertia Iz - N_rdot [kg m^2]."""
+        return self.Iz - self.N_rdot
+
+    @cached_property
+    def M1(self) -> ArrayLike:
+        """M1 = 1 / (m - X_udot) [1/kg], eq. (2)."""
+        return 1.0 / self.inv_M1
+
+    @cached_property
+    def M2(self) -> ArrayLike:
+        """M2 = 1 / (m - Y_vdot) [1/kg], eq. (2)."""
+        return 1.0 / self.inv_M2
+
+    @cached_property
+    def M3(self) -> ArrayLike:
+        """M3 = 1 / (Iz - N_rdot) [1/(kg m^2)], eq. (2)."""
+        return 1.0 / self.inv_M3
+
+    @cached_property
+    def a1(self) -> ArrayLike:
+        """a1 = m - Y_vdot [kg], eq. (2)."""
+        return self.m - self.Y_vdot
+
+    @cached_property
+    def a2(self) -> ArrayLike:
+        """a2 = X_udot - m [kg], eq. (2)."""
+        return self.X_udot - self.m
+
+    @cached_property
+    def a3(self) -> ArrayLike:
+        """a3 = Y_vdot - X_udot [kg], eq. (2)."""
+        return self.Y_vdot - self.X_udot
+
+    def perturbed(self, fraction: float, seed: int) -> 'VehicleParams':
+        """Return a copy with each physical parameter scaled by ``1 + U(-fraction, fraction)``.
+
+        The draw uses ``numpy.random.default_rng(seed)`` and the order of
+        :data:`UNCERTAIN_FIELDS`, so the same seed gives the same vehicle in a single run and in
+        the batch. ``self`` is not modified.
+
+        Parameters
+        ----------
+        fraction : float
+            Relative half-width of the uniform draw, e.g. 0.2 for +-20 %; 0 <= fraction < 1.
+        seed : int
+            Seed of the draw.
+        """
+        fraction = float(fraction)
+        if not 0.0 <= fraction < 1.0:
+            raise ConfigError(f'uncertainty fraction must be in [0, 1), got {fraction!r}')
+        if fraction == 0.0:
+            return self
+        rng = np.random.default_rng(int(seed))
+        scales = rng.uniform(1.0 - fraction, 1.0 + fraction, size=len(UNCERTAIN_FIELDS))
+        return replace(self, **{name: float(getattr(self, name)) * float(scale)
+                                for name, scale in zip(UNCERTAIN_FIELDS, scales)})
+
+    def as_dict(self) -> dict:
+        """Return the parameters as a plain ``{name: float}`` mapping."""
+        return {f.name: float(getattr(self, f.name)) for f in fields(self)}
+
+    @classmethod
+    def from_mapping(cls, values: Mapping, source: str = 'vehicle') -> 'VehicleParams':
+        """Build from a mapping of field names, rejecting unknown names and non-numbers."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ConfigError(f'{source}: unknown vehicle parameter(s) {unknown}; '
+                              f'expected some of {sorted(known)}')
+        converted = {}
+        for name, value in values.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f'{source}: vehicle parameter {name} must be a number, '
+                                  f'got {value!r}')
+            converted[name] = float(value)
+        try:
+            return cls(**converted)
+        except ConfigError as err:
+            raise ConfigError(f'{source}: {err}') from None
+
+
+def stack_last(parts) -> np.ndarray:
+    """Stack equally shaped scalars or arrays along a new last axis (fast path for scalars)."""
+    if np.ndim(parts[0]) == 0:
+        return np.array(parts, dtype=float)
+    return np.stack(parts, axis=-1)
+
+
+#: A disturbance: ``d(t, x) -> array (..., 3)`` of accelerations (d1 [m/s^2], d2 [m/s^2],
+#: d3 [rad/s^2]), eq. (2).
+Disturbance = Callable[[float, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """What the plant model needs besides state and input: the (true) vehicle and disturbance."""
+
+    vehicle: VehicleParams
+    disturbance: Optional[Disturbance] = None
+
+
+def dynamics(t: float, x: np.ndarray, tau: np.ndarray, params: PlantParams) -> np.ndarray:
+    """Time derivative of the state, kinematics (1) and dynamics (2).
+
+    Parameters
+    ----------
+    t : float
+        Time [s] (used by time-varying disturbances).
+    x : ndarray, shape (..., 6)
+        State ``[x, y, psi, u, v, r]``.
+    tau : ndarray, shape (..., 2)
+        ``[tau_u, tau_r]`` [N, N m].
+    params : PlantParams
+        True plant parameters and disturbance.
+
+    Returns
+    -------
+    ndarray, shape (..., 6)
+        ``[x_dot, y_dot, psi_dot, u_dot, v_dot, r_dot]``.
+    """
+    vp = params.vehicle
+    if x.ndim == 1:
+        # One vehicle: plain floats are several times faster than numpy scalars.
+        _, _, psi, u, v, r = x.tolist()
+        tau_u, tau_r = float(tau[0]), float(tau[1])
+        cos_psi, sin_psi = math.cos(psi), math.sin(psi)
+    else:
+        psi, u, v, r = x[..., 2], x[..., 3], x[..., 4], x[..., 5]
+        tau_u, tau_r = tau[..., 0], tau[..., 1]
+        cos_psi, sin_psi = np.cos(psi), np.sin(psi)
+    u_dot = vp.M1 * (vp.X_u * u + vp.a1 * v * r + tau_u)
+    v_dot = vp.M2 * (vp.Y_v * v + vp.a2 * u * r)
+    r_dot = vp.M3 * (vp.N_r * r + vp.a3 * u * v + tau_r)
+    if params.disturbance is not None:
+        d = params.disturbance(t, x)
+        u_dot = u_dot + d[..., 0]
+        v_dot = v_dot + d[..., 1]
+        r_dot = r_dot + d[..., 2]
+    return stack_last((u * cos_psi - v * sin_psi, u * sin_psi + v * cos_psi, r,
+                       u_dot, v_dot, r_dot))
+
+
+def kinetic_energy(x: np.ndarray, vehicle: VehicleParams) -> ArrayLike:
+    """Kinetic energy including added mass [J]: 0.5 (m11 u^2 + m22 v^2 + m33 r^2)."""
+    u, v, r = x[..., 3], x[..., 4], x[..., 5]
+    return 0.5 * (vehicle.inv_M1 * u ** 2 + vehicle.inv_M2 * v ** 2 + vehicle.inv_M3 * r ** 2)
