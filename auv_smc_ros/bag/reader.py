@@ -1,0 +1,368 @@
+"""
+Read MCAP files of the ``ros2`` profile with the ``mcap`` library.
+
+:func:`read_messages` yields raw CDR messages, :func:`bag_info` summarises a file (as
+``ros2 bag info`` does), :func:`deserialize` turns the bytes back into a message object (this is
+the only function that needs rclpy). Every problem with a file (missing, not MCAP, another
+profile, truncated, corrupt) is a :class:`~auv_smc_ros.bag.errors.BagError` whose message is one
+line naming the file.
+"""
+
+from dataclasses import dataclass, field
+import importlib
+import io
+import os
+from pathlib import Path
+import struct
+from typing import Any, Dict, Iterable, Iterator, NamedTuple, Optional, Union
+
+from auv_smc_ros.bag.errors import BagError, BagFormatError, UnknownMessageType
+from auv_smc_ros.bag.schema import normalize_type_name, split_type_name
+from mcap.exceptions import McapError
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Footer, Message, Schema
+from mcap.stream_reader import StreamReader
+
+__all__ = ['BagMessage', 'TopicInfo', 'BagInfo', 'read_messages', 'bag_info', 'deserialize',
+           'message_class']
+
+_MAGIC = b'\x89MCAP0\r\n'
+# What the mcap library and the decompressors raise on damaged input.
+_DECODE_ERRORS = (McapError, struct.error, EOFError, ValueError, KeyError, IndexError,
+                  MemoryError, RuntimeError)
+
+PathLike = Union[str, 'os.PathLike[str]']
+
+
+class BagMessage(NamedTuple):
+    """One message of a bag: ``topic, type_name, data, log_time_ns, publish_time_ns``."""
+
+    topic: str
+    type_name: str
+    data: bytes
+    log_time_ns: int
+    publish_time_ns: int
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """A topic (channel) of a bag."""
+
+    name: str
+    type_name: str
+    message_count: int
+    message_encoding: str
+    schema_encoding: str
+    offered_qos_profiles: str
+    type_hash: str
+
+
+@dataclass(frozen=True)
+class BagInfo:
+    """Summary of a bag file; times in nanoseconds of log time."""
+
+    path: Path
+    profile: str
+    library: str
+    message_count: int
+    start_ns: int
+    end_ns: int
+    chunk_count: int
+    compression: frozenset
+    topics: Dict[str, TopicInfo] = field(default_factory=dict)
+    metadata: Dict[str, Dict[str, str]] = field(default_factory=dict)
+
+    @property
+    def duration_ns(self) -> int:
+        """Time from the first to the last message (0 for an empty bag)."""
+        return self.end_ns - self.start_ns
+
+    @property
+    def types(self) -> Dict[str, str]:
+        """Type name per topic."""
+        return {name: topic.type_name for name, topic in self.topics.items()}
+
+    @property
+    def counts(self) -> Dict[str, int]:
+        """Message count per topic."""
+        return {name: topic.message_count for name, topic in self.topics.items()}
+
+
+def _first_line(error: BaseException) -> str:
+    text = str(error).strip() or type(error).__name__
+    return text.splitlines()[0]
+
+
+def _open(path: PathLike) -> io.BufferedReader:
+    path = Path(path)
+    try:
+        stream = open(path, 'rb')
+    except OSError as error:
+        raise BagError(f'cannot read bag {str(path)!r}: {error.strerror or error}') from None
+    return stream
+
+
+def _check_start(stream: io.BufferedReader, path: Path) -> None:
+    head = stream.read(len(_MAGIC))
+    stream.seek(0)
+    if head != _MAGIC:
+        raise BagFormatError(f'{path}: not an MCAP file (no MCAP magic at the start)')
+
+
+def _check_profile(profile: str, path: Path) -> None:
+    if profile != 'ros2':
+        raise BagFormatError(f"{path}: MCAP profile is {profile!r}, not 'ros2' (not a ROS 2 bag)")
+
+
+def _is_complete(stream: io.BufferedReader) -> bool:
+    stream.seek(0, io.SEEK_END)
+    size = stream.tell()
+    if size < 2 * len(_MAGIC) + 8:
+        return False
+    stream.seek(-len(_MAGIC), io.SEEK_END)
+    tail = stream.read(len(_MAGIC))
+    stream.seek(0)
+    return tail == _MAGIC
+
+
+def _open_reader(stream: io.BufferedReader, path: Path) -> SeekingReader:
+    """Open an indexed reader of a complete file, or raise a one-line BagError."""
+    _check_start(stream, path)
+    if not _is_complete(stream):
+        raise BagFormatError(
+            f'{path}: truncated MCAP file (no footer; was the recorder killed?); '
+            'read_messages(..., recover=True) reads its complete chunks')
+    try:
+        reader = SeekingReader(stream)
+        _check_profile(reader.get_header().profile, path)
+        reader.get_summary()
+    except BagError:
+        raise
+    except _DECODE_ERRORS as error:
+        raise BagFormatError(f'{path}: corrupt MCAP file: {_first_line(error)}') from None
+    return reader
+
+
+def _type_name(schema: Optional[Schema]) -> str:
+    return schema.name if schema is not None else ''
+
+
+def read_messages(path: PathLike, topics: Optional[Iterable[str]] = None, *,
+                  recover: bool = False) -> Iterator[BagMessage]:
+    """
+    Iterate over the messages of a bag in log-time order.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.mcap`` file.
+    topics : iterable of str, optional
+        Only these topics (default: all).
+    recover : bool
+        Read a file without footer (a killed recorder's) linearly, in file order, up to its last
+        complete record, instead of raising.
+
+    Returns
+    -------
+    iterator of BagMessage
+        ``(topic, type_name, data, log_time_ns, publish_time_ns)`` tuples.
+
+    Raises
+    ------
+    BagError
+        If the file cannot be read, is not MCAP, not the ``ros2`` profile, truncated (unless
+        ``recover``) or corrupt: at once for the file as a whole, during the iteration for a
+        damaged chunk.
+
+    """
+    path = Path(path)
+    wanted = None if topics is None else {topics} if isinstance(topics, str) else set(topics)
+    stream = _open(path)
+    try:
+        _check_start(stream, path)
+        if recover and not _is_complete(stream):
+            return _recover_messages(stream, path, wanted)
+        reader = _open_reader(stream, path)
+    except BaseException:
+        stream.close()
+        raise
+    return _indexed_messages(stream, reader, path, wanted)
+
+
+def _indexed_messages(stream: io.BufferedReader, reader: SeekingReader, path: Path,
+                      wanted: Optional[set]) -> Iterator[BagMessage]:
+    with stream:
+        iterator = reader.iter_messages(topics=None if wanted is None else sorted(wanted))
+        while True:
+            try:
+                item = next(iterator)
+            except StopIteration:
+                return
+            except _DECODE_ERRORS as error:
+                raise BagFormatError(f'{path}: corrupt MCAP file: {_first_line(error)}') from None
+            schema, channel, message = item
+            yield BagMessage(channel.topic, _type_name(schema), bytes(message.data),
+                             message.log_time, message.publish_time)
+
+
+def _recover_messages(stream: io.BufferedReader, path: Path,
+                      wanted: Optional[set]) -> Iterator[BagMessage]:
+    with stream:
+        yield from _recover_records(stream, path, wanted)
+
+
+def _recover_records(stream: io.BufferedReader, path: Path,
+                     wanted: Optional[set]) -> Iterator[BagMessage]:
+    schemas: Dict[int, Schema] = {}
+    channels: Dict[int, Channel] = {}
+    records = StreamReader(stream).records
+    header_checked = False
+    while True:
+        try:
+            record = next(records)
+        except StopIteration:
+            return
+        except _DECODE_ERRORS:
+            return  # the incomplete tail of a killed recorder's file
+        if not header_checked:
+            header_checked = True
+            _check_profile(getattr(record, 'profile', ''), path)
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            channels[record.id] = record
+        elif isinstance(record, Message):
+            channel = channels.get(record.channel_id)
+            if channel is None or (wanted is not None and channel.topic not in wanted):
+                continue
+            yield BagMessage(channel.topic, _type_name(schemas.get(channel.schema_id)),
+                             bytes(record.data), record.log_time, record.publish_time)
+        elif isinstance(record, Footer):
+            return
+
+
+def bag_info(path: PathLike) -> BagInfo:
+    """
+    Summarise a bag from its summary section (no message is read).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.mcap`` file.
+
+    Returns
+    -------
+    BagInfo
+        Topics with types, counts, encodings, QoS and type hashes; start, end, duration.
+
+    Raises
+    ------
+    BagError
+        As :func:`read_messages`.
+
+    """
+    path = Path(path)
+    with _open(path) as stream:
+        reader = _open_reader(stream, path)
+        try:
+            header = reader.get_header()
+            summary = reader.get_summary()
+            metadata = {record.name: dict(record.metadata) for record in reader.iter_metadata()}
+        except _DECODE_ERRORS as error:
+            raise BagFormatError(f'{path}: corrupt MCAP file: {_first_line(error)}') from None
+    if summary is None or summary.statistics is None:
+        raise BagFormatError(f'{path}: MCAP file has no summary statistics')
+    stats = summary.statistics
+    topics = {}
+    for channel_id, channel in summary.channels.items():
+        schema = summary.schemas.get(channel.schema_id)
+        topics[channel.topic] = TopicInfo(
+            name=channel.topic, type_name=_type_name(schema),
+            message_count=int(stats.channel_message_counts.get(channel_id, 0)),
+            message_encoding=channel.message_encoding,
+            schema_encoding=schema.encoding if schema is not None else '',
+            offered_qos_profiles=channel.metadata.get('offered_qos_profiles', ''),
+            type_hash=channel.metadata.get('topic_type_hash', ''))
+    empty = stats.message_count == 0
+    return BagInfo(
+        path=path, profile=header.profile, library=header.library,
+        message_count=stats.message_count,
+        start_ns=0 if empty else stats.message_start_time,
+        end_ns=0 if empty else stats.message_end_time,
+        chunk_count=stats.chunk_count,
+        compression=frozenset(index.compression or 'none' for index in summary.chunk_indexes),
+        topics=topics, metadata=metadata)
+
+
+def message_class(type_name: str) -> Any:
+    """
+    Return the Python message class of a type name.
+
+    Uses ``rosidl_runtime_py.utilities.get_message`` when installed, else imports
+    ``<pkg>.msg``.
+
+    Parameters
+    ----------
+    type_name : str
+        ``'nav_msgs/msg/Odometry'`` or ``'nav_msgs/Odometry'``.
+
+    Returns
+    -------
+    type
+        For example ``nav_msgs.msg.Odometry``.
+
+    Raises
+    ------
+    UnknownMessageType
+        If the type's Python module or class cannot be imported.
+
+    """
+    full_name = normalize_type_name(type_name)
+    try:
+        from rosidl_runtime_py.utilities import get_message
+    except ImportError:
+        get_message = None
+    if get_message is not None:
+        try:
+            return get_message(full_name)
+        except (AttributeError, ModuleNotFoundError, ValueError) as error:
+            raise UnknownMessageType(f'cannot import message type {full_name}: {error}') from None
+    package, name = split_type_name(full_name)
+    try:
+        return getattr(importlib.import_module(f'{package}.msg'), name)
+    except (ImportError, AttributeError) as error:
+        raise UnknownMessageType(f'cannot import message type {full_name}: {error}') from None
+
+
+def deserialize(data: bytes, type_name: str) -> Any:
+    """
+    Deserialize CDR bytes of a bag into a message object (``rclpy.serialization``).
+
+    Parameters
+    ----------
+    data : bytes
+        The serialized message.
+    type_name : str
+        Its type, ``'nav_msgs/msg/Odometry'`` or ``'nav_msgs/Odometry'``.
+
+    Returns
+    -------
+    object
+        The message.
+
+    Raises
+    ------
+    UnknownMessageType
+        If the type cannot be imported.
+    BagError
+        If the bytes are not a message of that type.
+
+    """
+    from rclpy.serialization import deserialize_message
+    cls = message_class(type_name)
+    try:
+        return deserialize_message(bytes(data), cls)
+    except Exception as error:  # noqa: B902 - rclpy raises several types for bad CDR
+        raise BagError(
+            f'cannot deserialize {len(data)} bytes as {normalize_type_name(type_name)}: '
+            f'{_first_line(error)}') from None

@@ -1,0 +1,403 @@
+"""
+Write MCAP files in the ``ros2`` profile, as rosbag2's MCAP storage plugin (Jazzy) does.
+
+Records: a Header (profile ``ros2``), one Schema per message type (encoding ``ros2msg``, the
+complete definition of :func:`auv_smc_ros.bag.schema.message_definition`), one Channel per
+topic (message encoding ``cdr``; metadata ``offered_qos_profiles`` and ``topic_type_hash``),
+Messages in chunks with message indexes, at close a Metadata record ``rosbag2`` holding the
+``serialized_metadata`` rosbag2 writes, then the summary (schemas, channels, statistics, chunk
+and metadata indexes) and the footer. All of that layout comes from the ``mcap`` writer.
+
+Periodic flush
+--------------
+The ``mcap`` writer keeps messages in memory until the open chunk exceeds ``chunk_size``;
+a killed process would lose the whole chunk. :class:`McapBagWriter` therefore runs a small
+daemon thread that, every ``flush_period_s`` seconds of *wall* (monotonic) time, ends the open
+chunk (``mcap.writer.Writer.flush``: chunk, message indexes) and flushes the file object to the
+operating system. Wall time, not log time: in lockstep simulation the log (simulated) time runs
+many times faster or stalls, while the loss bound that matters for a killed recorder is real
+time; the thread also flushes while no message arrives, so the last messages never wait for
+the next one. A recorder killed with SIGKILL thus loses at most the messages of the last
+``flush_period_s`` (plus the thread's wake-up jitter); what reached the OS survives the process
+(``fsync=True`` also asks for it to reach the disk). The files of a killed recorder have no
+summary or footer; :func:`auv_smc_ros.bag.reader.read_messages` with ``recover=True`` reads
+their complete chunks. Each flush ends a chunk, so a short period gives smaller chunks and
+slightly worse compression (measured in the tests' benchmark).
+"""
+
+from importlib import metadata as importlib_metadata
+import os
+from pathlib import Path
+import threading
+import time
+from typing import Dict, Optional, Union
+
+from auv_smc_ros.bag.errors import BagError, BagWriteError, UnknownTopic
+from auv_smc_ros.bag.schema import (
+    message_definition, normalize_type_name, parse_qos_profiles_yaml, qos_profiles_yaml,
+    type_hash)
+from mcap.writer import CompressionType, LIBRARY_IDENTIFIER, Writer
+import yaml
+
+__all__ = ['McapBagWriter', 'COMPRESSIONS', 'DEFAULT_CHUNK_SIZE', 'LIBRARY', 'PROFILE']
+
+#: The MCAP profile of ROS 2 bags.
+PROFILE = 'ros2'
+#: Message encoding of every channel (CDR, as rclpy.serialization and raw subscriptions give).
+MESSAGE_ENCODING = 'cdr'
+#: Schema encoding of the complete ``.msg`` definitions.
+SCHEMA_ENCODING = 'ros2msg'
+#: rosbag2's chunk size (the MCAP C++ library's default, 768 KiB of uncompressed records).
+DEFAULT_CHUNK_SIZE = 768 * 1024
+#: Chunk compressions by their name in the API.
+COMPRESSIONS = {
+    'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4, 'none': CompressionType.NONE}
+#: ROS distribution written into the rosbag2 metadata.
+ROS_DISTRO = 'jazzy'
+#: rosbag2 metadata version of Jazzy.
+ROSBAG2_METADATA_VERSION = 9
+
+
+def _package_version() -> str:
+    try:
+        return importlib_metadata.version('auv_smc_ros')
+    except importlib_metadata.PackageNotFoundError:
+        return '0.0.0'
+
+
+#: Header ``library`` string; rosbag2 Jazzy writes ``'libmcap 1.3.0'`` (its MCAP C++ library).
+LIBRARY = f'auv_smc_ros {_package_version()}; {LIBRARY_IDENTIFIER}'
+
+
+class _Topic:
+    __slots__ = ('name', 'type_name', 'channel_id', 'qos_yaml', 'type_hash', 'count')
+
+    def __init__(self, name, type_name, channel_id, qos_yaml, topic_type_hash):
+        self.name = name
+        self.type_name = type_name
+        self.channel_id = channel_id
+        self.qos_yaml = qos_yaml
+        self.type_hash = topic_type_hash
+        self.count = 0
+
+
+class McapBagWriter:
+    """
+    Write a ROS 2 bag as one MCAP file (rosbag2 ``ros2`` profile).
+
+    Thread-safe: subscriptions on several threads and the flush thread share a lock.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.mcap`` file to create. Missing parent directories are created.
+    chunk_size : int
+        Uncompressed chunk size in bytes after which a chunk is written (default 768 KiB, as
+        rosbag2).
+    compression : {'zstd', 'lz4', 'none'}
+        Chunk compression.
+    flush_period_s : float or None
+        Wall-clock seconds between forced chunk ends and file flushes (see the module notes);
+        0 flushes after every message, None only when a chunk is full and at close.
+    overwrite : bool
+        Replace an existing file; by default an existing path is an error.
+    fsync : bool
+        Also ``os.fsync`` the file at each periodic flush.
+    library : str
+        The Header's ``library`` string.
+
+    Raises
+    ------
+    BagWriteError
+        At once, naming the path, if the file cannot be created.
+    BagError
+        If an option is not valid.
+
+    """
+
+    def __init__(self, path: Union[str, 'os.PathLike[str]'], *,
+                 chunk_size: int = DEFAULT_CHUNK_SIZE, compression: str = 'zstd',
+                 flush_period_s: Optional[float] = 1.0, overwrite: bool = False,
+                 fsync: bool = False, library: str = LIBRARY) -> None:
+        if compression not in COMPRESSIONS:
+            raise BagError(
+                f'unknown compression {compression!r}; expected one of {sorted(COMPRESSIONS)}')
+        if int(chunk_size) < 1:
+            raise BagError(f'chunk_size must be a positive number of bytes, not {chunk_size!r}')
+        if flush_period_s is not None and not float(flush_period_s) >= 0.0:
+            raise BagError(f'flush_period_s must be >= 0 or None, not {flush_period_s!r}')
+        self.path = Path(path)
+        self.chunk_size = int(chunk_size)
+        self.compression = compression
+        self.flush_period_s = None if flush_period_s is None else float(flush_period_s)
+        self._fsync = fsync
+        self._lock = threading.RLock()
+        self._topics: Dict[str, _Topic] = {}
+        self._schemas: Dict[str, int] = {}
+        self._start_ns: Optional[int] = None
+        self._end_ns: Optional[int] = None
+        self._message_count = 0
+        self._dirty = False
+        self._closed = False
+        self._flush_error: Optional[BaseException] = None
+        try:
+            if self.path.is_dir():
+                raise IsADirectoryError(21, 'Is a directory')
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._stream = open(self.path, 'wb' if overwrite else 'xb')
+        except OSError as error:
+            reason = error.strerror or str(error)
+            if isinstance(error, FileExistsError):
+                reason = 'file exists (pass overwrite=True to replace it)'
+            raise BagWriteError(f'cannot write bag {str(self.path)!r}: {reason}') from None
+        self._writer = Writer(
+            self._stream, chunk_size=self.chunk_size, compression=COMPRESSIONS[compression])
+        self._writer.start(profile=PROFILE, library=library)
+        self._stop = threading.Event()
+        self._thread: Optional[threading.Thread] = None
+        if self.flush_period_s:
+            self._thread = threading.Thread(
+                target=self._flush_loop, name=f'mcap-flush:{self.path.name}', daemon=True)
+            self._thread.start()
+
+    # -- context manager -------------------------------------------------------------------
+    def __enter__(self) -> 'McapBagWriter':
+        """Return the writer itself."""
+        return self
+
+    def __exit__(self, exc_type, exc, traceback) -> None:
+        """Close the file (also on an exception, so the data written so far stays readable)."""
+        self.close()
+
+    # -- topics and messages ---------------------------------------------------------------
+    def add_topic(self, name: str, type_name: str,
+                  qos_profiles_yaml: Optional[str] = None) -> int:
+        """
+        Add a topic (an MCAP channel, with its schema on first use of the type).
+
+        Parameters
+        ----------
+        name : str
+            Topic name, normally fully qualified (``'/auv/odom'``), as rosbag2 records it.
+        type_name : str
+            ``'nav_msgs/msg/Odometry'`` or ``'nav_msgs/Odometry'``.
+        qos_profiles_yaml : str, optional
+            The ``offered_qos_profiles`` metadata (see
+            :func:`auv_smc_ros.bag.schema.qos_profiles_yaml`); default ``'[]'``, an empty list,
+            which is what rosbag2 writes when no publisher QoS is known.
+
+        Returns
+        -------
+        int
+            The channel id. Adding an existing topic with the same type returns its id.
+
+        Raises
+        ------
+        UnknownMessageType
+            If the type has no installed definition.
+        BagError
+            If the topic exists with another type, the QoS string is not a list of profiles,
+            or the writer is closed.
+
+        """
+        if not isinstance(name, str) or not name:
+            raise BagError(f'invalid topic name {name!r}')
+        full_type = normalize_type_name(type_name)
+        qos_yaml = '[]' if qos_profiles_yaml is None else str(qos_profiles_yaml)
+        parse_qos_profiles_yaml(qos_yaml)  # validate before anything is written
+        with self._lock:
+            self._check_open()
+            existing = self._topics.get(name)
+            if existing is not None:
+                if existing.type_name != full_type:
+                    raise BagError(f'topic {name!r} already has type {existing.type_name}, '
+                                   f'cannot add it again as {full_type}')
+                return existing.channel_id
+            topic_type_hash = type_hash(full_type)
+            schema_id = self._schemas.get(full_type)
+            if schema_id is None:
+                definition = message_definition(full_type)
+                schema_id = self._writer.register_schema(
+                    name=full_type, encoding=SCHEMA_ENCODING, data=definition.encode('utf-8'))
+                self._schemas[full_type] = schema_id
+            channel_id = self._writer.register_channel(
+                topic=name, message_encoding=MESSAGE_ENCODING, schema_id=schema_id,
+                metadata={'offered_qos_profiles': qos_yaml, 'topic_type_hash': topic_type_hash})
+            self._topics[name] = _Topic(name, full_type, channel_id, qos_yaml, topic_type_hash)
+            return channel_id
+
+    def write(self, topic: str, data: bytes, log_time_ns: int,
+              publish_time_ns: Optional[int] = None) -> None:
+        """
+        Write one serialized (CDR) message.
+
+        Parameters
+        ----------
+        topic : str
+            A topic added with :meth:`add_topic`.
+        data : bytes
+            The CDR bytes (``rclpy.serialization.serialize_message`` or a raw subscription).
+        log_time_ns : int
+            Receive time in nanoseconds (rosbag2's ``recv_timestamp``).
+        publish_time_ns : int, optional
+            Send time in nanoseconds; defaults to ``log_time_ns``.
+
+        Raises
+        ------
+        UnknownTopic
+            If the topic was not added.
+        BagError
+            If a time is negative, the writer is closed or the periodic flush failed.
+
+        """
+        log_time = int(log_time_ns)
+        publish_time = log_time if publish_time_ns is None else int(publish_time_ns)
+        if log_time < 0 or publish_time < 0:
+            raise BagError(f'{topic}: negative timestamp ({log_time}, {publish_time} ns)')
+        with self._lock:
+            self._check_open()
+            entry = self._topics.get(topic)
+            if entry is None:
+                raise UnknownTopic(f'topic {topic!r} was not added to bag {str(self.path)!r}')
+            self._writer.add_message(
+                channel_id=entry.channel_id, log_time=log_time, data=bytes(data),
+                publish_time=publish_time, sequence=entry.count)
+            entry.count += 1
+            self._message_count += 1
+            self._start_ns = log_time if self._start_ns is None else min(self._start_ns, log_time)
+            self._end_ns = log_time if self._end_ns is None else max(self._end_ns, log_time)
+            self._dirty = True
+            if self.flush_period_s == 0.0:
+                self._flush_locked()
+
+    def flush(self) -> None:
+        """End the open chunk and flush everything written so far to the operating system."""
+        with self._lock:
+            self._check_open()
+            self._flush_locked()
+
+    def close(self) -> None:
+        """
+        Finish the file: last chunk, rosbag2 metadata record, summary, footer; close it.
+
+        Safe to call more than once.
+
+        Raises
+        ------
+        BagError
+            If the periodic flush had failed (the file is closed anyway).
+
+        """
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            self._stop.set()
+            try:
+                self._writer.add_metadata('rosbag2', {
+                    'serialized_metadata': self._rosbag2_metadata_yaml()})
+                self._writer.finish()
+                self._stream.flush()
+                if self._fsync:
+                    os.fsync(self._stream.fileno())
+            except OSError as error:
+                raise BagWriteError(f'cannot finish bag {str(self.path)!r}: {error}') from None
+            finally:
+                self._stream.close()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=5.0)
+        if self._flush_error is not None:
+            raise BagWriteError(
+                f'periodic flush of {str(self.path)!r} failed: {self._flush_error}')
+
+    # -- state -----------------------------------------------------------------------------
+    @property
+    def closed(self) -> bool:
+        """Whether :meth:`close` was called."""
+        return self._closed
+
+    @property
+    def counts(self) -> Dict[str, int]:
+        """Messages written per topic (a copy)."""
+        with self._lock:
+            return {name: entry.count for name, entry in self._topics.items()}
+
+    @property
+    def message_count(self) -> int:
+        """Messages written in total."""
+        return self._message_count
+
+    @property
+    def topics(self) -> Dict[str, str]:
+        """Type name per topic added."""
+        with self._lock:
+            return {name: entry.type_name for name, entry in self._topics.items()}
+
+    # -- internals -------------------------------------------------------------------------
+    def _check_open(self) -> None:
+        if self._closed:
+            raise BagError(f'bag {str(self.path)!r} is closed')
+        if self._flush_error is not None:
+            raise BagWriteError(
+                f'periodic flush of {str(self.path)!r} failed: {self._flush_error}')
+
+    def _flush_locked(self) -> None:
+        try:
+            self._writer.flush()
+            if self._fsync:
+                os.fsync(self._stream.fileno())
+        except OSError as error:
+            raise BagWriteError(f'cannot write bag {str(self.path)!r}: {error}') from None
+        self._dirty = False
+
+    def _flush_loop(self) -> None:
+        period = self.flush_period_s
+        next_time = time.monotonic() + period
+        while not self._stop.wait(max(0.0, next_time - time.monotonic())):
+            next_time = max(next_time + period, time.monotonic())
+            with self._lock:
+                if self._closed:
+                    return
+                if not self._dirty:
+                    continue
+                try:
+                    self._flush_locked()
+                except BaseException as error:  # noqa: B902 - reported by write()/close()
+                    self._flush_error = error
+                    return
+
+    def _rosbag2_metadata_yaml(self) -> str:
+        """Return the ``serialized_metadata`` of the ``rosbag2`` metadata record (version 9)."""
+        start = self._start_ns or 0
+        duration = (self._end_ns - start) if self._end_ns is not None else 0
+        topics = []
+        for entry in self._topics.values():
+            profiles = []
+            for profile in parse_qos_profiles_yaml(entry.qos_yaml):
+                profiles.append(yaml.safe_load(qos_profiles_yaml([profile]))[0])
+            topics.append({
+                'topic_metadata': {
+                    'name': entry.name, 'type': entry.type_name,
+                    'serialization_format': MESSAGE_ENCODING,
+                    'offered_qos_profiles': profiles,
+                    'type_description_hash': entry.type_hash},
+                'message_count': entry.count})
+        info = {
+            'version': ROSBAG2_METADATA_VERSION,
+            'storage_identifier': 'mcap',
+            'duration': {'nanoseconds': duration},
+            'starting_time': {'nanoseconds_since_epoch': start},
+            'message_count': self._message_count,
+            'topics_with_message_count': topics,
+            'compression_format': '',
+            'compression_mode': '',
+            'relative_file_paths': [self.path.name],
+            'files': [{
+                'path': self.path.name,
+                'starting_time': {'nanoseconds_since_epoch': start},
+                'duration': {'nanoseconds': duration},
+                'message_count': self._message_count}],
+            'custom_data': {},
+            'ros_distro': ROS_DISTRO,
+        }
+        return yaml.safe_dump(info, sort_keys=False, default_flow_style=False)
