@@ -1,0 +1,216 @@
+"""
+Record topics of a running ROS 2 graph into an MCAP bag with raw subscriptions.
+
+The :class:`Recorder` does what ``ros2 bag record`` does for the ``mcap`` storage, inside a node
+you give it:
+
+* a topic is subscribed once a publisher of it is discovered (a discovery timer on the steady
+  clock looks every ``discovery_period_s``), because the subscription's QoS is chosen from the
+  publishers' offers as rosbag2 does: reliable if every publisher is reliable (else best
+  effort), transient local if every publisher is transient local (so latched messages such as
+  ``plan`` are recorded), else volatile; depth ``qos_depth``;
+* the publishers' offered QoS (``get_publishers_info_by_topic``) go into the channel metadata
+  ``offered_qos_profiles``; the type hash comes from the installed type description (the test
+  compares it with the one rclpy reports for the endpoints);
+* each message is written as received, CDR bytes (``raw=True``), with log time = the node
+  clock at reception (simulated time under ``use_sim_time``, as rosbag2) and publish time = the
+  publisher's source timestamp from the message info (0 if the RMW gives none, then the log
+  time);
+* the writer flushes every ``flush_period_s`` of wall time (see
+  :mod:`auv_smc_ros.bag.writer`).
+"""
+
+import threading
+from typing import Dict, List, Optional, Sequence, Tuple, Union
+
+from auv_smc_ros.bag.errors import BagError
+from auv_smc_ros.bag.reader import message_class
+from auv_smc_ros.bag.schema import normalize_type_name, qos_profiles_yaml
+from auv_smc_ros.bag.writer import DEFAULT_CHUNK_SIZE, McapBagWriter
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+__all__ = ['Recorder', 'subscription_qos']
+
+TopicSpec = Union[str, Tuple[str, str]]
+
+
+def subscription_qos(offered: Sequence[QoSProfile], depth: int = 100) -> QoSProfile:
+    """
+    Choose a subscription QoS compatible with every offered publisher QoS (as rosbag2).
+
+    Parameters
+    ----------
+    offered : sequence of rclpy.qos.QoSProfile
+        The publishers' profiles (``TopicEndpointInfo.qos_profile``).
+    depth : int
+        Keep-last depth of the subscription.
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        Reliable unless a publisher is not, transient local if every publisher is.
+
+    """
+    reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
+    transient = bool(offered) and all(
+        p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE)
+
+
+class Recorder:
+    """
+    Record topics of ``node``'s graph into an MCAP file.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node that owns the subscriptions and timer; spin it (any executor).
+    path : str or os.PathLike
+        The ``.mcap`` file to create (see :class:`~auv_smc_ros.bag.writer.McapBagWriter`).
+    topics : list of str or of (str, str)
+        Topic names (relative names are resolved in the node's namespace) with or without a
+        type; a topic without a type gets the type its publishers have. An empty list records
+        every topic that appears.
+    chunk_size, compression, flush_period_s
+        As for :class:`~auv_smc_ros.bag.writer.McapBagWriter`.
+    qos_depth : int
+        Keep-last depth of the subscriptions.
+    discovery_period_s : float
+        Steady-clock seconds between looks for publishers of the topics not yet subscribed.
+
+    Raises
+    ------
+    BagError
+        If the file cannot be created or a given type is unknown (at once).
+
+    """
+
+    def __init__(self, node: Node, path, topics: Sequence[TopicSpec] = (), *,
+                 chunk_size: int = DEFAULT_CHUNK_SIZE, compression: str = 'zstd',
+                 flush_period_s: Optional[float] = 1.0, qos_depth: int = 100,
+                 discovery_period_s: float = 0.1) -> None:
+        self._node = node
+        self._qos_depth = int(qos_depth)
+        self._wanted: Dict[str, Optional[str]] = {}
+        for spec in topics:
+            name, type_name = (spec, None) if isinstance(spec, str) else spec
+            if not name:
+                raise BagError('empty topic name in the topics to record')
+            resolved = node.resolve_topic_name(name)
+            if type_name:
+                type_name = normalize_type_name(type_name)
+                message_class(type_name)  # fail now on a type that cannot be imported
+            self._wanted[resolved] = type_name
+        self._record_all = not self._wanted
+        self._lock = threading.Lock()
+        self._subscriptions: Dict[str, object] = {}
+        self._warned: set = set()
+        self.writer = McapBagWriter(path, chunk_size=chunk_size, compression=compression,
+                                    flush_period_s=flush_period_s)
+        self._timer = node.create_timer(
+            discovery_period_s, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._discover()
+
+    # -- state -----------------------------------------------------------------------------
+    @property
+    def path(self):
+        """Return the path of the bag file."""
+        return self.writer.path
+
+    @property
+    def counts(self) -> Dict[str, int]:
+        """Messages recorded per subscribed topic."""
+        return self.writer.counts
+
+    @property
+    def subscribed_topics(self) -> List[str]:
+        """Topics subscribed so far."""
+        with self._lock:
+            return sorted(self._subscriptions)
+
+    def close(self) -> None:
+        """Stop recording: destroy the timer and subscriptions, finish the file (idempotent)."""
+        with self._lock:
+            if self.writer.closed:
+                return
+            if self._timer is not None:
+                self._node.destroy_timer(self._timer)
+                self._timer = None
+            for subscription in self._subscriptions.values():
+                self._node.destroy_subscription(subscription)
+            self.writer.close()
+
+    # -- discovery and recording -----------------------------------------------------------
+    def _discover(self) -> None:
+        with self._lock:
+            if self.writer.closed:
+                return
+            if self._record_all:
+                names = dict(self._node.get_topic_names_and_types())
+            else:
+                pending = [n for n in self._wanted if n not in self._subscriptions]
+                if not pending:
+                    return
+                graph = dict(self._node.get_topic_names_and_types())
+                names = {name: graph.get(name, []) for name in pending}
+            for name, graph_types in names.items():
+                if name not in self._subscriptions:
+                    self._try_subscribe(name, graph_types)
+
+    def _try_subscribe(self, name: str, graph_types: List[str]) -> None:
+        infos = self._node.get_publishers_info_by_topic(name)
+        if not infos:
+            return
+        type_name = self._wanted.get(name)
+        if type_name is None:
+            if len(set(graph_types)) != 1:
+                if name not in self._warned:
+                    self._warned.add(name)
+                    self._node.get_logger().warning(
+                        f'not recording {name}: it has types {sorted(set(graph_types))}')
+                return
+            type_name = normalize_type_name(graph_types[0])
+        offered = [info.qos_profile for info in infos if info.topic_type == type_name]
+        if not offered:
+            if name not in self._warned:
+                self._warned.add(name)
+                self._node.get_logger().warning(
+                    f'not recording {name} yet: no publisher of type {type_name} '
+                    f'(publishers offer {sorted({i.topic_type for i in infos})})')
+            return
+        try:
+            msg_type = message_class(type_name)
+            self.writer.add_topic(name, type_name, qos_profiles_yaml(offered))
+        except BagError as error:
+            if name not in self._warned:
+                self._warned.add(name)
+                self._node.get_logger().error(f'not recording {name}: {error}')
+            return
+        qos = subscription_qos(offered, self._qos_depth)
+        self._subscriptions[name] = self._node.create_subscription(
+            msg_type, name, self._make_callback(name), qos, raw=True)
+        self._node.get_logger().info(
+            f'recording {name} [{type_name}] ({qos.reliability.name.lower()}, '
+            f'{qos.durability.name.lower()})')
+
+    def _make_callback(self, name: str):
+        clock = self._node.get_clock()
+        writer = self.writer
+
+        def callback(data: bytes, info) -> None:
+            log_time = clock.now().nanoseconds
+            source = info.get('source_timestamp', 0) if isinstance(info, dict) else 0
+            if writer.closed:
+                return
+            try:
+                writer.write(name, data, log_time, source if source > 0 else log_time)
+            except BagError as error:
+                if not writer.closed:
+                    self._node.get_logger().error(f'{name}: {error}', throttle_duration_sec=5.0)
+
+        return callback
