@@ -1,9 +1,11 @@
-"""Command line: ``python -m auv_smc_ros <command> [options]``.
+"""
+Command line: ``python -m auv_smc_ros <command> [options]``.
 
 Commands
 --------
 simulate   closed-loop offline run of a scenario (pure core, no ROS)
 demo       the main job of ``make demo``
+
 """
 
 import argparse
@@ -72,7 +74,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
 
 
 def format_summary(name: str, metrics: dict) -> str:
-    """A few human-readable lines about a run."""
+    """Format a few human-readable lines about a run."""
     def fmt(value, unit=''):
         return 'never' if value is None else f'{value:.3f}{unit}'
     switches = ', '.join(f'{t:.2f}' for t in metrics['switch_times']) or 'none'
@@ -134,7 +136,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of every command."""
+    """Build the argument parser of every command."""
     parser = argparse.ArgumentParser(prog='python -m auv_smc_ros',
                                      description='Sliding-mode DP and way-point tracking of an '
                                                  'underactuated AUV (Elmokadem et al. 2019).')

@@ -1,4 +1,5 @@
-"""The closed loop of :mod:`auv_smc_ros.core.simulate`, vectorised over N vehicles (Monte Carlo).
+"""
+The closed loop of :mod:`auv_smc_ros.core.simulate`, vectorised over N vehicles (Monte Carlo).
 
 Every vehicle has its own true parameters (e.g. one uncertainty seed each) and shares the
 mission, the controller and the disturbance case. The same core functions run here as in the
@@ -10,15 +11,14 @@ can be kept for small N (``record=True``).
 from dataclasses import dataclass, fields
 from typing import List, Optional, Sequence
 
-import numpy as np
-
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.integrate import rk4_step
 from auv_smc_ros.core.metrics import BALL_TOLERANCE
+from auv_smc_ros.core.simulate import substeps
 from auv_smc_ros.core.smc import ControllerConfig, dp_control, waypoint_control
 from auv_smc_ros.core.vehicle import dynamics, PlantParams, STATE_SIZE, VehicleParams
 from auv_smc_ros.core.waypoints import advance_batch, Mission
-from auv_smc_ros.core.simulate import substeps
+import numpy as np
 
 
 def stack_vehicles(vehicles: Sequence[VehicleParams]) -> VehicleParams:
@@ -47,7 +47,8 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
                    vehicles: Sequence[VehicleParams], disturbance, initial_state,
                    duration: float, control_period: float,
                    integration_step: Optional[float] = None, record: bool = False) -> BatchResult:
-    """Run N closed loops side by side.
+    """
+    Run N closed loops side by side.
 
     Parameters
     ----------
@@ -67,6 +68,7 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
     Returns
     -------
     BatchResult
+
     """
     n_sub = substeps(control_period, control_period if integration_step is None
                      else integration_step)
@@ -155,7 +157,8 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
 
 def simulate_scenario_seeds(scenario, seeds: Sequence[int], record: bool = False,
                             disturbance=None) -> BatchResult:
-    """Batch of one :class:`~auv_smc_ros.core.scenario.Scenario` over uncertainty seeds.
+    """
+    Batch of one :class:`~auv_smc_ros.core.scenario.Scenario` over uncertainty seeds.
 
     Vehicle ``i`` is ``scenario.with_overrides(seed=seeds[i]).true_vehicle()``, exactly the
     plant of the single run for that seed.

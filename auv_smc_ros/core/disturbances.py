@@ -1,4 +1,5 @@
-"""Disturbances d = (d1, d2, d3) of eq. (2): cases (37)-(39), Remark 6's current, none.
+"""
+Disturbances d = (d1, d2, d3) of eq. (2): cases (37)-(39), Remark 6's current, none.
 
 Each disturbance is a callable ``d(t, x) -> ndarray (..., 3)`` of accelerations
 [m/s^2, m/s^2, rad/s^2], broadcasting over the state's leading axes. Instances are immutable.
@@ -8,9 +9,8 @@ from dataclasses import dataclass
 import enum
 from typing import Optional, Sequence
 
-import numpy as np
-
 from auv_smc_ros.core.errors import ConfigError
+import numpy as np
 
 
 class DisturbanceCase(enum.Enum):
@@ -35,13 +35,15 @@ class DisturbanceCase(enum.Enum):
 
 @dataclass(frozen=True)
 class OceanCurrent:
-    """Constant irrotational current of Remark 6, eqs. (40)-(41): d = R(psi) nu_C.
+    """
+    Constant irrotational current of Remark 6, eqs. (40)-(41): d = R(psi) nu_C.
 
     Parameters
     ----------
     v_north, v_east : float
         Earth-fixed current components nu_Cx, nu_Cy. Following (37) they enter (2) directly as
         accelerations [m/s^2].
+
     """
 
     v_north: float
@@ -49,7 +51,7 @@ class OceanCurrent:
 
     @classmethod
     def from_polar(cls, magnitude: float, direction_deg: float) -> 'OceanCurrent':
-        """Current of ``magnitude`` flowing towards ``direction_deg`` (from north, clockwise)."""
+        """Make a current of ``magnitude`` flowing towards ``direction_deg`` (from north, cw)."""
         magnitude, direction_deg = float(magnitude), float(direction_deg)
         if not (np.isfinite(magnitude) and np.isfinite(direction_deg)) or magnitude < 0:
             raise ConfigError('current magnitude must be finite and >= 0 and its direction '
@@ -108,7 +110,8 @@ class Sum:
 
 
 def make_disturbance(case='none', current: Optional[Sequence[float]] = None):
-    """Build the disturbance of a scenario, or None when there is none.
+    """
+    Build the disturbance of a scenario, or None when there is none.
 
     Parameters
     ----------
@@ -116,6 +119,7 @@ def make_disturbance(case='none', current: Optional[Sequence[float]] = None):
         'none', 'case1', 'case2' or 'case3'.
     current : (magnitude, direction_deg), optional
         An additional Remark-6 current.
+
     """
     case = DisturbanceCase.parse(case)
     parts = []

@@ -2,7 +2,8 @@
 
 
 class ConfigError(ValueError):
-    """A parameter, scenario or file value is invalid.
+    """
+    A parameter, scenario or file value is invalid.
 
     The message names the field and the offending value (and the file when there is one).
     """

@@ -13,11 +13,13 @@ def wrap_angle(angle):
 
 
 def error_coordinates(x: np.ndarray, target: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
-    """Distance ``e`` [m] and bearing ``beta`` [rad] of the target, eq. (3).
+    """
+    Distance ``e`` [m] and bearing ``beta`` [rad] of the target, eq. (3).
 
     ``beta`` is the angle of the vector from the vehicle to the target measured from the body
     x axis, in the proper quadrant: ``beta = wrap(atan2(yd - y, xd - x) - psi)`` in (-pi, pi]
-    (PAPER_NOTES). At ``e = 0`` the bearing is undefined and is returned as 0.
+    (PAPER_NOTES). At ``e = 0`` the bearing is undefined; it is returned as ``wrap(-psi)``
+    (atan2(0, 0) = 0), and the laws then take the Lemma-1 branch.
 
     Parameters
     ----------
@@ -25,6 +27,7 @@ def error_coordinates(x: np.ndarray, target: np.ndarray) -> Tuple[np.ndarray, np
         State ``[x, y, psi, u, v, r]``.
     target : ndarray, shape (..., 2)
         Target ``(xd, yd)`` [m].
+
     """
     dx = target[..., 0] - x[..., 0]
     dy = target[..., 1] - x[..., 1]
@@ -34,7 +37,8 @@ def error_coordinates(x: np.ndarray, target: np.ndarray) -> Tuple[np.ndarray, np
 
 
 def error_rates(x: np.ndarray, e, beta, e_safe) -> Tuple[np.ndarray, np.ndarray]:
-    """``e_dot`` [m/s] and ``beta_dot`` [rad/s] of the transformed kinematics, eq. (5).
+    """
+    ``e_dot`` [m/s] and ``beta_dot`` [rad/s] of the transformed kinematics, eq. (5).
 
     ``e_safe`` replaces ``e`` in the divisions (the caller keeps it away from zero).
     """

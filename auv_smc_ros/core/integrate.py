@@ -9,7 +9,8 @@ Model = Callable[[float, np.ndarray, np.ndarray, Any], np.ndarray]
 
 def rk4_step(f: Model, t: float, x: np.ndarray, u: np.ndarray, dt: float,
              params: Any) -> np.ndarray:
-    """One classical Runge-Kutta step of ``x' = f(t, x, u, params)`` with ``u`` held constant.
+    """
+    One classical Runge-Kutta step of ``x' = f(t, x, u, params)`` with ``u`` held constant.
 
     Returns a new array; ``x`` and ``u`` are not modified.
     """

@@ -9,7 +9,7 @@ BALL_TOLERANCE = 0.05
 
 
 def switch_times(t: np.ndarray, sigma: np.ndarray) -> list:
-    """Times [s] at which sigma advanced, in order (repeated for multi-index jumps)."""
+    """List the times [s] at which sigma advanced, in order (repeated for multi-index jumps)."""
     steps = np.diff(np.asarray(sigma, dtype=np.int64))
     times = []
     for k in np.flatnonzero(steps > 0):
@@ -25,7 +25,8 @@ def total_variation(signal: np.ndarray) -> float:
 
 def compute_metrics(t, state, tau, sigma, waypoints, final_radius: float,
                     control_period: float) -> Dict[str, object]:
-    """Metrics of a run.
+    """
+    Metrics of a run.
 
     Parameters
     ----------
@@ -53,6 +54,7 @@ def compute_metrics(t, state, tau, sigma, waypoints, final_radius: float,
         ``tv_tau_u`` [N], ``tv_tau_r`` [N m] (total variation), ``control_energy``
         = sum (tau_u^2 + tau_r^2) T_c [N^2 s], ``duration`` [s], ``samples`` and ``reached``
         (every ball visited in order and the final distance within eps_n + 0.05 m at the end).
+
     """
     t = np.asarray(t, dtype=float)
     state = np.asarray(state, dtype=float)

@@ -1,4 +1,5 @@
-"""Scenario files -> validated, immutable dataclasses.
+"""
+Scenario files -> validated, immutable dataclasses.
 
 A scenario file is YAML (see ``config/scenarios/paper_dp.yaml``)::
 
@@ -24,21 +25,20 @@ import os
 from pathlib import Path
 from typing import Any, Mapping, Optional, Tuple, Union
 
-import numpy as np
-import yaml
-
 from auv_smc_ros.core.disturbances import DisturbanceCase, make_disturbance
 from auv_smc_ros.core.errors import ConfigError, ScenarioNotFoundError
 from auv_smc_ros.core.simulate import simulate, substeps, Trajectory
 from auv_smc_ros.core.smc import ControllerConfig, DPGains, FbarForm, WaypointGains
 from auv_smc_ros.core.vehicle import PlantParams, STATE_NAMES, VehicleParams
 from auv_smc_ros.core.waypoints import Mission
+import numpy as np
+import yaml
 
 PACKAGE = 'auv_smc_ros'
 
 
 def config_dir() -> Path:
-    """The package's ``config/`` directory: the source tree's, else the installed share."""
+    """Return the package's ``config/`` directory: the source tree's, else the share."""
     source = Path(__file__).resolve().parents[2] / 'config'
     if source.is_dir():
         return source
@@ -106,7 +106,8 @@ class _Section:
 
 
 def load_vehicle_file(path: Union[str, Path]) -> VehicleParams:
-    """Read vehicle parameters from a ROS parameter file (``/**: ros__parameters: vehicle:``).
+    """
+    Read vehicle parameters from a ROS parameter file (``/**: ros__parameters: vehicle:``).
 
     Plain files with a top-level ``vehicle:`` mapping are accepted too.
     """
@@ -126,7 +127,7 @@ def load_vehicle_file(path: Union[str, Path]) -> VehicleParams:
 
 
 def resolve_vehicle(spec: Any, source: str, base: Path) -> VehicleParams:
-    """A scenario's ``vehicle`` entry: a name in config/, a path, or an inline mapping."""
+    """Resolve a scenario's ``vehicle`` entry: a name in config/, a path or a mapping."""
     if spec is None:
         spec = 'remus100'
     if isinstance(spec, Mapping):
@@ -171,15 +172,15 @@ class Scenario:
             make_disturbance('none', self.current)
 
     def true_vehicle(self) -> VehicleParams:
-        """The plant's parameters: nominal, or drawn within +-uncertainty for ``seed``."""
+        """Return the plant's parameters: nominal, or drawn within +-uncertainty for ``seed``."""
         return self.vehicle.perturbed(self.uncertainty, self.seed)
 
     def plant(self) -> PlantParams:
-        """True vehicle and disturbance of the plant."""
+        """Return the true vehicle and the disturbance of the plant."""
         return PlantParams(self.true_vehicle(), make_disturbance(self.disturbance, self.current))
 
     def with_overrides(self, **changes) -> 'Scenario':
-        """A copy with some fields replaced (e.g. ``disturbance``, ``uncertainty``, ``seed``)."""
+        """Return a copy with some fields replaced (``disturbance``, ``uncertainty``, ...)."""
         if 'disturbance' in changes:
             changes['disturbance'] = DisturbanceCase.parse(changes['disturbance'])
         return replace(self, **changes)
@@ -255,9 +256,9 @@ def parse_scenario(data: Any, source: str = '<scenario>', base: Optional[Path] =
             section.finish()
         s = top.section('simulation')
         control_period = s.number('control_period', 0.001)
-        timing = dict(duration=s.number('duration', 60.0), control_period=control_period,
-                      integration_step=s.number('integration_step', control_period),
-                      initial_state=_initial_state(s.get('initial_state'), source))
+        timing = {'duration': s.number('duration', 60.0), 'control_period': control_period,
+                  'integration_step': s.number('integration_step', control_period),
+                  'initial_state': _initial_state(s.get('initial_state'), source)}
         s.finish()
         dist = top.section('disturbance')
         case = DisturbanceCase.parse(dist.get('case', 'none'))

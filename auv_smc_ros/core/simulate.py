@@ -1,4 +1,5 @@
-"""Closed-loop offline simulation: control period, integration step, zero-order hold.
+"""
+Closed-loop offline simulation: control period, integration step, zero-order hold.
 
 The loop at every control instant t_k = k T_c is, in this order (the lockstep order of the ROS
 nodes): the supervisor updates sigma from the measured position (42)-(44); the controller
@@ -9,20 +10,19 @@ computes (tau_u, tau_r) for the remaining way-points; the plant integrates with 
 from dataclasses import dataclass
 from typing import Optional
 
-import numpy as np
-
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.integrate import rk4_step
 from auv_smc_ros.core.smc import control_for_plan, ControllerConfig, ControlMode
 from auv_smc_ros.core.vehicle import dynamics, PlantParams, STATE_SIZE
 from auv_smc_ros.core.waypoints import Mission, WaypointSupervisor
+import numpy as np
 
 TRAJECTORY_COLUMNS = ('time', 'x', 'y', 'psi', 'u', 'v', 'r', 'tau_u', 'tau_r', 'e', 'beta',
                       'sigma')
 
 
 def substeps(control_period: float, integration_step: float) -> int:
-    """Number of integration sub-steps per control period (must divide it to 1e-9)."""
+    """Return the number of integration sub-steps per control period (must divide it to 1e-9)."""
     if not (np.isfinite(control_period) and control_period > 0):
         raise ConfigError(f'control_period must be > 0, got {control_period!r}')
     if not (np.isfinite(integration_step) and integration_step > 0):
@@ -75,7 +75,8 @@ class Trajectory:
 def simulate(mission: Mission, controller: ControllerConfig, plant: PlantParams,
              initial_state, duration: float, control_period: float,
              integration_step: Optional[float] = None) -> Trajectory:
-    """Run the closed loop for ``duration`` seconds.
+    """
+    Run the closed loop for ``duration`` seconds.
 
     Parameters
     ----------
@@ -98,6 +99,7 @@ def simulate(mission: Mission, controller: ControllerConfig, plant: PlantParams,
     -------
     Trajectory
         Samples at t_k = k T_c, k = 0 .. round(duration / T_c).
+
     """
     n_sub = substeps(control_period, control_period if integration_step is None
                      else integration_step)

@@ -1,4 +1,5 @@
-"""Sliding-mode control laws: dynamic positioning (14)-(18) with Lemma 1, way-point law (45)-(48).
+"""
+Sliding-mode control laws: dynamic positioning (14)-(18) with Lemma 1, way-point law (45)-(48).
 
 All laws broadcast over a leading vehicle axis: ``x`` of shape ``(6,)`` or ``(N, 6)``, target of
 shape ``(2,)`` or ``(N, 2)``. The controller uses the *nominal* vehicle parameters it is given;
@@ -19,11 +20,10 @@ from dataclasses import dataclass, field
 import enum
 from typing import NamedTuple
 
-import numpy as np
-
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.geometry import error_coordinates, error_rates
 from auv_smc_ros.core.vehicle import VehicleParams
+import numpy as np
 
 
 class FbarForm(enum.Enum):
@@ -58,7 +58,8 @@ def _non_negative(name: str, value: float) -> float:
 
 @dataclass(frozen=True)
 class DPGains:
-    """Gains of the DP law (15)-(18).
+    """
+    Gains of the DP law (15)-(18).
 
     Parameters
     ----------
@@ -72,6 +73,7 @@ class DPGains:
         Reaching gains [m/s^2], [rad/s^2].
     phi : float
         Boundary-layer half-width of sat (36) [units of S].
+
     """
 
     k: float = 1.0
@@ -89,7 +91,8 @@ class DPGains:
 
 @dataclass(frozen=True)
 class WaypointGains:
-    """Gains of the way-point law (45)-(48).
+    """
+    Gains of the way-point law (45)-(48).
 
     Parameters
     ----------
@@ -101,6 +104,7 @@ class WaypointGains:
         Reaching gains W1_bar [m/s^2] and W2_bar [rad/s^2].
     phi : float
         Boundary-layer half-width of sat (36).
+
     """
 
     u_d: float = 0.5
@@ -117,7 +121,8 @@ class WaypointGains:
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Everything the control laws need.
+    """
+    Everything the control laws need.
 
     Parameters
     ----------
@@ -133,6 +138,7 @@ class ControllerConfig:
         Below this distance [m] the e = 0 branch (Lemma 1) is used (PAPER_NOTES 4).
     fbar_form : FbarForm
         Chain-rule (default) or the paper's printed f_bar.
+
     """
 
     vehicle: VehicleParams = field(default_factory=VehicleParams)
@@ -173,13 +179,14 @@ class ControlOutput(NamedTuple):
 
 
 def sat(s, phi: float):
-    """Boundary-layer saturation (36): ``sat(s) = clip(s / phi, -1, 1)``, replacing sign(s)."""
+    """Saturate with the boundary layer of (36): clip(s / phi, -1, 1), replacing sign(s)."""
     return np.clip(s / phi, -1.0, 1.0)
 
 
 def fbar(x: np.ndarray, e_safe, beta, e_dot, beta_dot, tau_u, vehicle: VehicleParams,
          form: FbarForm = FbarForm.CHAIN):
-    """Drift term f_bar of beta_ddot = f_bar + g_bar tau_r + disturbance terms, eqs. (6)-(7).
+    """
+    Drift term f_bar of beta_ddot = f_bar + g_bar tau_r + disturbance terms, eqs. (6)-(7).
 
     Parameters
     ----------
@@ -198,6 +205,7 @@ def fbar(x: np.ndarray, e_safe, beta, e_dot, beta_dot, tau_u, vehicle: VehiclePa
     -------
     array_like
         f_bar [rad/s^2].
+
     """
     u, v, r = x[..., 3], x[..., 4], x[..., 5]
     cos_b, sin_b = np.cos(beta), np.sin(beta)
@@ -234,7 +242,8 @@ def _yaw_law(x, e_safe, beta, e_dot, beta_dot, tau_u, slope, w2, phi, config):
 
 
 def lemma1_law(x: np.ndarray, config: ControllerConfig):
-    """The e = 0 branch, Lemma 1 eqs. (9)-(10): drive u and r to zero.
+    """
+    Apply the e = 0 branch, Lemma 1 eqs. (9)-(10): drive u and r to zero.
 
     sign() is replaced by the DP boundary layer sat(., phi) as everywhere else (Remark 5).
     Returns ``(tau_u, tau_r)``.
@@ -248,7 +257,8 @@ def lemma1_law(x: np.ndarray, config: ControllerConfig):
 
 def dp_control(x: np.ndarray, target: np.ndarray, eps: float,
                config: ControllerConfig) -> ControlOutput:
-    """Dynamic-positioning law, eqs. (14)-(18), with the Lemma-1 branch for e ~ 0.
+    """
+    Dynamic-positioning law, eqs. (14)-(18), with the Lemma-1 branch for e ~ 0.
 
     Parameters
     ----------
@@ -265,6 +275,7 @@ def dp_control(x: np.ndarray, target: np.ndarray, eps: float,
     -------
     ControlOutput
         Commands, mode (DP or LEMMA1), e, beta, S1 (15) and S2 (16).
+
     """
     x = np.asarray(x, dtype=float)
     target = np.asarray(target, dtype=float)
@@ -293,7 +304,8 @@ def dp_control(x: np.ndarray, target: np.ndarray, eps: float,
 
 def waypoint_control(x: np.ndarray, target: np.ndarray,
                      config: ControllerConfig) -> ControlOutput:
-    """Way-point (transit) law, eqs. (45)-(48), towards the current way-point p_sigma.
+    """
+    Way-point (transit) law, eqs. (45)-(48), towards the current way-point p_sigma.
 
     The law is used while the vehicle is outside the way-point's ball (e >= eps_i > 0); for
     safety the Lemma-1 branch is still taken below ``lemma1_radius``.
@@ -328,7 +340,8 @@ def hold_output(x: np.ndarray) -> ControlOutput:
 
 def control_for_plan(x: np.ndarray, plan: np.ndarray, final_radius: float,
                      config: ControllerConfig) -> ControlOutput:
-    """Pick the law for the remaining way-points, as the controller node does (Theorem 2).
+    """
+    Pick the law for the remaining way-points, as the controller node does (Theorem 2).
 
     More than one point left: way-point law towards ``plan[0]``; exactly one: DP law towards it
     with radius ``final_radius``; none: zero wrench.

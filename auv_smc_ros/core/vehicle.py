@@ -1,4 +1,5 @@
-"""Vehicle parameters and the 3-DOF horizontal-plane model, eqs. (1)-(2).
+"""
+Vehicle parameters and the 3-DOF horizontal-plane model, eqs. (1)-(2).
 
 State vector ``x = [x, y, psi, u, v, r]`` (Fossen's eta = (x, y, psi) in the earth-fixed NED frame
 {n} [m, m, rad], nu = (u, v, r) in the body-fixed FRD frame {b} [m/s, m/s, rad/s]).
@@ -14,9 +15,8 @@ from functools import cached_property
 import math
 from typing import Callable, Mapping, Optional, Union
 
-import numpy as np
-
 from auv_smc_ros.core.errors import ConfigError
+import numpy as np
 
 ArrayLike = Union[float, np.ndarray]
 
@@ -29,7 +29,8 @@ UNCERTAIN_FIELDS = ('m', 'Iz', 'X_udot', 'Y_vdot', 'N_rdot', 'X_u', 'Y_v', 'N_r'
 
 @dataclass(frozen=True)
 class VehicleParams:
-    """Rigid-body, added-mass and linear-damping parameters of the horizontal-plane model.
+    """
+    Rigid-body, added-mass and linear-damping parameters of the horizontal-plane model.
 
     Parameters
     ----------
@@ -47,6 +48,7 @@ class VehicleParams:
         Linear yaw damping [kg m^2/s] (negative).
     length : float
         Vehicle length [m] (used for plots and default radii only).
+
     """
 
     m: ArrayLike = 30.48
@@ -120,7 +122,8 @@ class VehicleParams:
         return self.Y_vdot - self.X_udot
 
     def perturbed(self, fraction: float, seed: int) -> 'VehicleParams':
-        """Return a copy with each physical parameter scaled by ``1 + U(-fraction, fraction)``.
+        """
+        Return a copy with each physical parameter scaled by ``1 + U(-fraction, fraction)``.
 
         The draw uses ``numpy.random.default_rng(seed)`` and the order of
         :data:`UNCERTAIN_FIELDS`, so the same seed gives the same vehicle in a single run and in
@@ -132,6 +135,7 @@ class VehicleParams:
             Relative half-width of the uniform draw, e.g. 0.2 for +-20 %; 0 <= fraction < 1.
         seed : int
             Seed of the draw.
+
         """
         fraction = float(fraction)
         if not 0.0 <= fraction < 1.0:
@@ -188,7 +192,8 @@ class PlantParams:
 
 
 def dynamics(t: float, x: np.ndarray, tau: np.ndarray, params: PlantParams) -> np.ndarray:
-    """Time derivative of the state, kinematics (1) and dynamics (2).
+    """
+    Return the state derivative of the plant: the kinematics and kinetics of eqs. (1)-(2).
 
     Parameters
     ----------
@@ -205,6 +210,7 @@ def dynamics(t: float, x: np.ndarray, tau: np.ndarray, params: PlantParams) -> n
     -------
     ndarray, shape (..., 6)
         ``[x_dot, y_dot, psi_dot, u_dot, v_dot, r_dot]``.
+
     """
     vp = params.vehicle
     if x.ndim == 1:

@@ -1,4 +1,5 @@
-"""The way-point transition sigma, eqs. (42)-(44), as a small state machine.
+"""
+The way-point transition sigma, eqs. (42)-(44), as a small state machine.
 
 Indices here are 0-based: ``sigma = 0`` is the paper's p_1 and ``sigma = n - 1`` its p_n.
 """
@@ -6,9 +7,8 @@ Indices here are 0-based: ``sigma = 0`` is the paper's p_1 and ``sigma = n - 1``
 from dataclasses import dataclass
 from typing import List, Sequence
 
-import numpy as np
-
 from auv_smc_ros.core.errors import ConfigError
+import numpy as np
 
 #: Largest number of way-points a mission accepts (bounds message sizes and memory).
 MAX_WAYPOINTS = 10000
@@ -16,7 +16,8 @@ MAX_WAYPOINTS = 10000
 
 @dataclass(frozen=True)
 class Mission:
-    """A sequence of way-points with their acceptance balls.
+    """
+    A sequence of way-points with their acceptance balls.
 
     Parameters
     ----------
@@ -26,6 +27,7 @@ class Mission:
         eps_i of the intermediate balls B_eps_i(p_i), i < n [m].
     final_radius : float
         eps_n of the final neighbourhood, used by the DP law at p_n [m].
+
     """
 
     waypoints: np.ndarray
@@ -56,7 +58,7 @@ class Mission:
 
     @property
     def n(self) -> int:
-        """Number of way-points."""
+        """Return the number of way-points."""
         return int(self.waypoints.shape[0])
 
     def radius(self, sigma: int) -> float:
@@ -69,7 +71,8 @@ class Mission:
 
 
 def advance(position: Sequence[float], sigma: int, mission: Mission) -> int:
-    """Transition function eta of (43), applied until the current ball does not hold the vehicle.
+    """
+    Transition function eta of (43), applied until the current ball does not hold the vehicle.
 
     The paper's eta moves one index per sample; here it is repeated within a sample, so that a
     vehicle already inside the next ball (consecutive duplicate points, overlapping balls) goes
@@ -89,6 +92,7 @@ def advance(position: Sequence[float], sigma: int, mission: Mission) -> int:
     -------
     int
         The new index.
+
     """
     if not 0 <= sigma < mission.n:
         raise ValueError(f'sigma must be in [0, {mission.n - 1}], got {sigma!r}')
@@ -142,5 +146,5 @@ class WaypointSupervisor:
 
     @property
     def at_final(self) -> bool:
-        """True once p_n is the current way-point (the DP law takes over)."""
+        """Tell whether p_n is the current way-point (the DP law has taken over)."""
         return self.sigma == self.mission.n - 1
