@@ -46,7 +46,8 @@ def base_scenario():
 
 @pytest.mark.parametrize('edit, expected', [
     (lambda d: d['controller']['dp'].update(phi=-1.0), 'dp.phi'),
-    (lambda d: d['controller']['dp'].update(k='fast'), "controller.dp.k must be a number, got 'fast'"),
+    (lambda d: d['controller']['dp'].update(k='fast'),
+     "controller.dp.k must be a number, got 'fast'"),
     (lambda d: d['controller'].update(fbar_form='exact'), "'exact'"),
     (lambda d: d['mission'].update(final_radius=0), 'final_radius'),
     (lambda d: d['mission'].update(waypoints=[[1, 2], [3]]), 'mission.waypoints[1]'),
