@@ -1,0 +1,110 @@
+"""
+Messages <-> core types. No control logic here.
+
+Conventions (ARCHITECTURE.md, "The node graph"):
+
+* ``odom`` (nav_msgs/Odometry): pose in the world frame ``odom_ned`` (x north, y east, z down;
+  the paper's earth-fixed frame {n}), yaw psi as a rotation about z; twist in the body frame
+  ``base_link_fsd`` (linear.x = u, linear.y = v, angular.z = r; the paper's {b}).
+* ``wrench_cmd`` (geometry_msgs/WrenchStamped): force.x = tau_u [N], torque.z = tau_r [N m],
+  stamped with the stamp of the odometry it answers, frame ``base_link_fsd``.
+* ``plan`` / ``waypoints`` (nav_msgs/Path): way-points as pose positions (x, y) in
+  ``odom_ned``; ``plan`` holds the remaining ones, the current first.
+"""
+
+import math
+from typing import Sequence, Tuple
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from nav_msgs.msg import Odometry, Path
+import numpy as np
+
+WORLD_FRAME = 'odom_ned'
+BODY_FRAME = 'base_link_fsd'
+NS_PER_S = 1_000_000_000
+
+
+def time_to_ns(stamp: Time) -> int:
+    """Convert a builtin_interfaces/Time to integer nanoseconds."""
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def ns_to_time(ns: int) -> Time:
+    """Convert integer nanoseconds to builtin_interfaces/Time."""
+    ns = int(ns)
+    return Time(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
+
+
+def yaw_to_quaternion(psi: float) -> Tuple[float, float, float, float]:
+    """Return (x, y, z, w) of a rotation by ``psi`` [rad] about the z axis."""
+    half = 0.5 * float(psi)
+    return 0.0, 0.0, math.sin(half), math.cos(half)
+
+
+def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
+    """Return the yaw [rad] of a quaternion (z-y-x Euler angles), in (-pi, pi]."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def state_to_odometry(state: Sequence[float], stamp_ns: int, frame_id: str = WORLD_FRAME,
+                      child_frame_id: str = BODY_FRAME) -> Odometry:
+    """Build the ``odom`` message of a state ``[x, y, psi, u, v, r]``."""
+    x, y, psi, u, v, r = (float(s) for s in state)
+    msg = Odometry()
+    msg.header.stamp = ns_to_time(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    msg.pose.pose.position.x = x
+    msg.pose.pose.position.y = y
+    q = yaw_to_quaternion(psi)
+    msg.pose.pose.orientation.x, msg.pose.pose.orientation.y = q[0], q[1]
+    msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = q[2], q[3]
+    msg.twist.twist.linear.x = u
+    msg.twist.twist.linear.y = v
+    msg.twist.twist.angular.z = r
+    return msg
+
+
+def odometry_to_state(msg: Odometry) -> np.ndarray:
+    """Return ``[x, y, psi, u, v, r]`` of an ``odom`` message."""
+    p, q, t = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
+    return np.array([p.x, p.y, quaternion_to_yaw(q.x, q.y, q.z, q.w),
+                     t.linear.x, t.linear.y, t.angular.z])
+
+
+def wrench_command(tau_u: float, tau_r: float, stamp: Time,
+                   frame_id: str = BODY_FRAME) -> WrenchStamped:
+    """Build a ``wrench_cmd``: force.x = tau_u [N], torque.z = tau_r [N m]."""
+    msg = WrenchStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.wrench.force.x = float(tau_u)
+    msg.wrench.torque.z = float(tau_r)
+    return msg
+
+
+def wrench_to_tau(msg: WrenchStamped) -> np.ndarray:
+    """Return ``[tau_u, tau_r]`` of a ``wrench_cmd``."""
+    return np.array([msg.wrench.force.x, msg.wrench.torque.z])
+
+
+def points_to_path(points, stamp_ns: int = 0, frame_id: str = WORLD_FRAME) -> Path:
+    """Build a nav_msgs/Path of (x, y) points (orientation identity)."""
+    msg = Path()
+    msg.header.stamp = ns_to_time(stamp_ns)
+    msg.header.frame_id = frame_id
+    for x, y in np.asarray(points, dtype=float).reshape(-1, 2):
+        pose = PoseStamped()
+        pose.header = msg.header
+        pose.pose.position.x = float(x)
+        pose.pose.position.y = float(y)
+        pose.pose.orientation.w = 1.0
+        msg.poses.append(pose)
+    return msg
+
+
+def path_to_points(msg: Path) -> np.ndarray:
+    """Return the (n, 2) array of the (x, y) positions of a nav_msgs/Path."""
+    return np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses],
+                    dtype=float).reshape(-1, 2)
