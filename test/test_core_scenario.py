@@ -124,3 +124,20 @@ def test_fbar_form_option_changes_the_run(tmp_path):
                      '--fbar-form', form, '--json', str(path)]) == 0
         paths.append(json.loads(Path(path).read_text()))
     assert paths[0]['control_energy'] != paths[1]['control_energy']
+
+
+@pytest.mark.parametrize('name', ['paper_dp', 'paper_waypoints'])
+def test_scenario_and_parameter_round_trips(name):
+    from auv_smc_ros.core.scenario import (controller_from_parameters, controller_to_parameters,
+                                           scenario_to_mapping)
+    scenario = load_scenario(name).with_overrides(disturbance='case2', current=(0.1, 30.0),
+                                                  uncertainty=0.1, seed=4)
+    again = parse_scenario(yaml.safe_load(yaml.safe_dump(scenario_to_mapping(scenario))))
+    assert again == scenario
+    params = controller_to_parameters(scenario.controller)
+    assert params['dp.k'] == scenario.controller.dp.k and params['vehicle.m'] == 30.48
+    assert params['fbar_form'] == 'chain' and params['lemma1.radius'] == 1e-6
+    assert controller_from_parameters(params) == scenario.controller
+    params['dp.phi'] = 0.0
+    with pytest.raises(ConfigError, match='dp.phi'):
+        controller_from_parameters(params)

@@ -222,6 +222,111 @@ def _waypoints(value: Any, source: str) -> np.ndarray:
     return np.array(value, dtype=float)
 
 
+def parse_controller(data: Any, vehicle: VehicleParams, source: str = '<controller>',
+                     where: str = 'controller') -> ControllerConfig:
+    """
+    Validate a scenario's ``controller`` mapping (dp, waypoint, bounds, lemma1, fbar_form).
+
+    The same nesting, flattened with dots (``dp.k``, ``bounds.D1``, ...), gives the controller
+    node's ROS parameter names (:func:`controller_to_parameters`).
+    """
+    c = _Section(source, where, data)
+    d, w, b, lem = c.section('dp'), c.section('waypoint'), c.section('bounds'), \
+        c.section('lemma1')
+    dp = DPGains(**{k: d.number(k, getattr(DPGains, k)) for k in DP_GAIN_NAMES})
+    wp = WaypointGains(**{k: w.number(k, getattr(WaypointGains, k))
+                          for k in WAYPOINT_GAIN_NAMES})
+    form = c.get('fbar_form', 'chain')
+    try:
+        form = FbarForm(form)
+    except ValueError:
+        raise ConfigError(f'{source}: {c.name("fbar_form")} must be "chain" or "paper", '
+                          f'got {form!r}') from None
+    controller = ControllerConfig(
+        vehicle=vehicle, dp=dp, waypoint=wp,
+        D1=b.number('D1', 0.2), D2=b.number('D2', 0.2), D3=b.number('D3', 0.2),
+        K1=lem.number('K1', 0.3), K2=lem.number('K2', 0.3),
+        lemma1_radius=lem.number('radius', 1e-6), fbar_form=form)
+    for section in (d, w, b, lem, c):
+        section.finish()
+    return controller
+
+
+DP_GAIN_NAMES = ('k', 'c1', 'c2', 'W1', 'W2', 'phi')
+WAYPOINT_GAIN_NAMES = ('u_d', 'c', 'W1', 'W2', 'phi')
+
+
+def controller_to_mapping(config: ControllerConfig) -> dict:
+    """Return the nested ``controller`` mapping of a scenario file for ``config``."""
+    return {
+        'dp': {k: float(getattr(config.dp, k)) for k in DP_GAIN_NAMES},
+        'waypoint': {k: float(getattr(config.waypoint, k)) for k in WAYPOINT_GAIN_NAMES},
+        'bounds': {'D1': float(config.D1), 'D2': float(config.D2), 'D3': float(config.D3)},
+        'lemma1': {'K1': float(config.K1), 'K2': float(config.K2),
+                   'radius': float(config.lemma1_radius)},
+        'fbar_form': config.fbar_form.value,
+    }
+
+
+def flatten(mapping: Mapping, prefix: str = '') -> dict:
+    """Flatten nested mappings to dotted names, as ROS parameter files do."""
+    flat = {}
+    for key, value in mapping.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, name + '.'))
+        else:
+            flat[name] = value
+    return flat
+
+
+def unflatten(flat: Mapping) -> dict:
+    """Invert :func:`flatten`."""
+    nested: dict = {}
+    for name, value in flat.items():
+        node = nested
+        parts = str(name).split('.')
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = value
+    return nested
+
+
+def controller_to_parameters(config: ControllerConfig) -> dict:
+    """Return the controller node's ROS parameters (dotted names) for ``config``."""
+    params = flatten(controller_to_mapping(config))
+    params.update(flatten({'vehicle': config.vehicle.as_dict()}))
+    return params
+
+
+def controller_from_parameters(params: Mapping, source: str = 'parameters') -> ControllerConfig:
+    """Build a ControllerConfig from dotted parameter names (``dp.k``, ``vehicle.m``, ...)."""
+    nested = unflatten(params)
+    vehicle = VehicleParams.from_mapping(nested.pop('vehicle', {}), source=f'{source}: vehicle')
+    return parse_controller(nested, vehicle, source, where='')
+
+
+def scenario_to_mapping(scenario: 'Scenario') -> dict:
+    """Return a scenario-file mapping that :func:`parse_scenario` turns back into ``scenario``."""
+    return {
+        'name': scenario.name,
+        'description': scenario.description,
+        'vehicle': scenario.vehicle.as_dict(),
+        'mission': {'waypoints': scenario.mission.waypoints.tolist(),
+                    'acceptance_radius': scenario.mission.acceptance_radius,
+                    'final_radius': scenario.mission.final_radius},
+        'controller': controller_to_mapping(scenario.controller),
+        'simulation': {'duration': float(scenario.duration),
+                       'control_period': float(scenario.control_period),
+                       'integration_step': float(scenario.integration_step),
+                       'initial_state': [float(v) for v in scenario.initial_state]},
+        'disturbance': {'case': scenario.disturbance.value,
+                        'current': None if scenario.current is None
+                        else [float(v) for v in scenario.current]},
+        'uncertainty': {'fraction': float(scenario.uncertainty), 'seed': int(scenario.seed)},
+    }
+
+
 def parse_scenario(data: Any, source: str = '<scenario>', base: Optional[Path] = None) -> Scenario:
     """Validate a scenario mapping (as loaded from YAML) into a :class:`Scenario`."""
     base = Path('.') if base is None else base
@@ -234,26 +339,7 @@ def parse_scenario(data: Any, source: str = '<scenario>', base: Optional[Path] =
         mission = Mission(_waypoints(m.get('waypoints'), source),
                           m.number('acceptance_radius', 1.0), m.number('final_radius', 0.5))
         m.finish()
-        c = top.section('controller')
-        d, w, b, lem = c.section('dp'), c.section('waypoint'), c.section('bounds'), \
-            c.section('lemma1')
-        dp = DPGains(**{k: d.number(k, getattr(DPGains, k))
-                        for k in ('k', 'c1', 'c2', 'W1', 'W2', 'phi')})
-        wp = WaypointGains(**{k: w.number(k, getattr(WaypointGains, k))
-                              for k in ('u_d', 'c', 'W1', 'W2', 'phi')})
-        form = c.get('fbar_form', 'chain')
-        try:
-            form = FbarForm(form)
-        except ValueError:
-            raise ConfigError(f'controller.fbar_form must be "chain" or "paper", '
-                              f'got {form!r}') from None
-        controller = ControllerConfig(
-            vehicle=vehicle, dp=dp, waypoint=wp,
-            D1=b.number('D1', 0.2), D2=b.number('D2', 0.2), D3=b.number('D3', 0.2),
-            K1=lem.number('K1', 0.3), K2=lem.number('K2', 0.3),
-            lemma1_radius=lem.number('radius', 1e-6), fbar_form=form)
-        for section in (d, w, b, lem, c):
-            section.finish()
+        controller = parse_controller(top.get('controller'), vehicle, source)
         s = top.section('simulation')
         control_period = s.number('control_period', 0.001)
         timing = {'duration': s.number('duration', 60.0), 'control_period': control_period,

@@ -14,7 +14,7 @@ import numpy as np
 MAX_WAYPOINTS = 10000
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Mission:
     """
     A sequence of way-points with their acceptance balls.
@@ -55,6 +55,18 @@ class Mission:
             object.__setattr__(self, name, value)
         points.setflags(write=False)
         object.__setattr__(self, 'waypoints', points)
+
+    def __eq__(self, other: object) -> bool:
+        """Compare way-points element-wise and the radii exactly."""
+        if not isinstance(other, Mission):
+            return NotImplemented
+        return (np.array_equal(self.waypoints, other.waypoints)
+                and self.acceptance_radius == other.acceptance_radius
+                and self.final_radius == other.final_radius)
+
+    def __hash__(self) -> int:
+        """Hash the way-points' bytes and the radii."""
+        return hash((self.waypoints.tobytes(), self.acceptance_radius, self.final_radius))
 
     @property
     def n(self) -> int:
