@@ -82,6 +82,10 @@ class Recorder:
         Keep-last depth of the subscriptions.
     discovery_period_s : float
         Steady-clock seconds between looks for publishers of the topics not yet subscribed.
+    message_info : bool
+        Take the publisher's source timestamp from the message info as publish time (as
+        rosbag2 does). rclpy's EventsExecutor (Jazzy) cannot call callbacks that take message
+        info; with ``False`` the publish time is the log time.
 
     Raises
     ------
@@ -93,8 +97,9 @@ class Recorder:
     def __init__(self, node: Node, path, topics: Sequence[TopicSpec] = (), *,
                  chunk_size: int = DEFAULT_CHUNK_SIZE, compression: str = 'zstd',
                  flush_period_s: Optional[float] = 1.0, qos_depth: int = 100,
-                 discovery_period_s: float = 0.1) -> None:
+                 discovery_period_s: float = 0.1, message_info: bool = True) -> None:
         self._node = node
+        self._message_info = bool(message_info)
         self._qos_depth = int(qos_depth)
         self._wanted: Dict[str, Optional[str]] = {}
         for spec in topics:
@@ -202,7 +207,7 @@ class Recorder:
         clock = self._node.get_clock()
         writer = self.writer
 
-        def callback(data: bytes, info) -> None:
+        def callback(data: bytes, info=None) -> None:
             log_time = clock.now().nanoseconds
             source = info.get('source_timestamp', 0) if isinstance(info, dict) else 0
             if writer.closed:
@@ -213,4 +218,6 @@ class Recorder:
                 if not writer.closed:
                     self._node.get_logger().error(f'{name}: {error}', throttle_duration_sec=5.0)
 
-        return callback
+        if self._message_info:
+            return callback
+        return lambda data: callback(data)

@@ -1,0 +1,420 @@
+"""
+Start the simulator, supervisor and controller nodes in one process, and run a scenario.
+
+ROS launch is not available on a machine without a ROS installation, so this harness is the
+launch file: it builds the three nodes from a :class:`~auv_smc_ros.core.scenario.Scenario`
+(parameters as a launch file would set them), adds a recorder when a bag is wanted, spins them
+on one executor and stops when the mission is complete or the scenario's duration is over.
+
+Modes (ARCHITECTURE.md, "Time"): ``lockstep`` (deterministic, as fast as the machine allows;
+the trajectory equals the offline :func:`~auv_smc_ros.core.simulate.simulate`) and ``realtime``
+(the simulator steps on a timer; command latency and missed periods are measured).
+
+Example::
+
+    with Harness(load_scenario('ros_waypoints'), bag='runs/wp.mcap') as harness:
+        result = harness.run()
+    print(result.metrics['reached'])
+"""
+
+from dataclasses import dataclass, field
+import enum
+import os
+import time
+from typing import Dict, List, Optional
+
+from auv_smc_ros.core.metrics import BALL_TOLERANCE, compute_metrics
+from auv_smc_ros.core.scenario import controller_to_parameters, Scenario, scenario_to_mapping
+from auv_smc_ros.nodes.controller import ControllerNode
+from auv_smc_ros.nodes.conversions import (odometry_to_state, path_to_points, time_to_ns,
+                                           wrench_to_tau)
+from auv_smc_ros.nodes.simulator import SimulatorNode
+from auv_smc_ros.nodes.supervisor import SupervisorNode
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry, Path
+import numpy as np
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
+import yaml
+
+#: Topics the harness records (relative names: they take the namespace).
+RECORDED_TOPICS = ('odom', 'wrench_cmd', 'plan', 'waypoints', 'goal_pose', 'markers',
+                   '/diagnostics')
+
+
+class HarnessError(RuntimeError):
+    """The harness could not start or the run stalled."""
+
+
+class Mode(enum.Enum):
+    """How the simulator steps."""
+
+    LOCKSTEP = 'lockstep'
+    REALTIME = 'realtime'
+
+
+class ExecutorKind(enum.Enum):
+    """Which rclpy executor spins the nodes."""
+
+    EVENTS = 'events'   #: rclpy.experimental.EventsExecutor (several times faster here)
+    SINGLE = 'single'   #: rclpy.executors.SingleThreadedExecutor
+
+
+def ros_environment_defaults() -> None:
+    """Keep DDS on loopback unless the caller chose otherwise (DEVELOPERS.md)."""
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+
+@dataclass
+class HarnessResult:
+    """What went over the topics during a run, and the metrics computed from it."""
+
+    t: np.ndarray
+    state: np.ndarray
+    tau: np.ndarray
+    sigma: np.ndarray
+    metrics: Dict[str, object]
+    wall_time_s: float
+    steps: int
+    latencies_s: List[float] = field(default_factory=list)
+    missed_periods: int = 0
+    bag: Optional[str] = None
+    counts: Dict[str, int] = field(default_factory=dict)
+
+    @property
+    def steps_per_second(self) -> float:
+        """Return closed-loop control steps per wall-clock second."""
+        return self.steps / self.wall_time_s if self.wall_time_s > 0 else float('nan')
+
+
+class _Monitor(Node):
+    """Raw subscriptions to odom, wrench_cmd and plan; deserialised after the run."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('harness_monitor', **kwargs)
+        from auv_smc_ros.nodes import qos
+        self.odom: List[bytes] = []
+        self.wrench: List[bytes] = []
+        self.plan: List[bytes] = []
+        self.create_subscription(Odometry, 'odom', self.on_odom, qos.STREAM, raw=True)
+        self.create_subscription(WrenchStamped, 'wrench_cmd', self.on_wrench, qos.STREAM,
+                                 raw=True)
+        self.create_subscription(Path, 'plan', self.on_plan, qos.LATCHED, raw=True)
+
+    def on_odom(self, data: bytes) -> None:
+        self.odom.append(data)
+
+    def on_wrench(self, data: bytes) -> None:
+        self.wrench.append(data)
+
+    def on_plan(self, data: bytes) -> None:
+        self.plan.append(data)
+
+
+def _mission_complete(sim: SimulatorNode, supervisor: SupervisorNode) -> bool:
+    """Return True once the DP law holds the vehicle on the final ball, settled."""
+    sup = supervisor.supervisor
+    if sup is None or not sup.at_final:
+        return False
+    final = sup.mission.waypoints[-1]
+    x = sim.state
+    distance = float(np.hypot(x[0] - final[0], x[1] - final[1]))
+    return (abs(distance - sup.mission.final_radius) <= 0.01
+            and float(np.hypot(x[3], x[4])) <= 1e-3 and abs(float(x[5])) <= 1e-3)
+
+
+class Harness:
+    """
+    Context manager that starts the nodes of one vehicle and always shuts them down.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Mission, controller gains, plant, timing (``control_period`` is the odometry and
+        command period), disturbance and uncertainty.
+    mode : str or Mode
+        ``lockstep`` (default) or ``realtime``.
+    namespace : str
+        ROS namespace of the vehicle's nodes and topics (e.g. ``/auv1``).
+    bag : str, optional
+        Record the vehicle's topics into this MCAP file.
+    executor : str or ExecutorKind
+        ``events`` (default) or ``single``.
+    stop_when_complete : bool
+        Stop before ``duration`` once the vehicle has settled on the final ball.
+    private_clock : bool
+        Remap ``/clock`` into the namespace, so several vehicles in one process each keep
+        their own sim time.
+    real_time_factor : float
+        Realtime mode: simulated seconds per wall second.
+    domain_id : int, optional
+        ROS domain of the context (default: ``ROS_DOMAIN_ID``).
+    record_topics : sequence of str, optional
+        Topics to record (default :data:`RECORDED_TOPICS`).
+    start_timeout_s, stall_timeout_s : float
+        Wall-clock limits for discovery and for a step without progress.
+    overwrite : bool
+        Replace an existing bag file (otherwise an existing file is an error).
+
+    """
+
+    def __init__(self, scenario: Scenario, mode='lockstep', namespace: str = '',
+                 bag: Optional[str] = None, executor='events', stop_when_complete: bool = True,
+                 private_clock: bool = False, real_time_factor: float = 1.0,
+                 domain_id: Optional[int] = None, record_topics=None,
+                 start_timeout_s: float = 15.0, stall_timeout_s: float = 10.0,
+                 overwrite: bool = False) -> None:
+        self.scenario = scenario
+        self.mode = Mode(mode.value if isinstance(mode, Mode) else mode)
+        self.namespace = namespace
+        self.bag = None if bag is None else str(bag)
+        self.executor_kind = ExecutorKind(executor.value if isinstance(executor, ExecutorKind)
+                                          else executor)
+        self.stop_when_complete = stop_when_complete
+        self.private_clock = private_clock
+        self.real_time_factor = float(real_time_factor)
+        self.domain_id = domain_id
+        self.record_topics = tuple(RECORDED_TOPICS if record_topics is None else record_topics)
+        self.start_timeout_s = start_timeout_s
+        self.stall_timeout_s = stall_timeout_s
+        self.overwrite = overwrite
+        self.context: Optional[Context] = None
+        self.executor = None
+        self.nodes: List[Node] = []
+        self.recorder = None
+
+    # -- set-up ----------------------------------------------------------------------------
+    def _node_kwargs(self, overrides: Dict[str, object], sim_time: bool = True) -> dict:
+        # An empty list override would arrive typed as a byte array: leave the (empty) default.
+        params = [Parameter(name, value=[float(v) for v in value] if isinstance(value, list)
+                            else value)
+                  for name, value in overrides.items() if value != []]
+        if sim_time:
+            params.append(Parameter('use_sim_time', value=True))
+        cli_args = None
+        if self.private_clock:
+            clock = f'{self.namespace.rstrip("/")}/clock' if self.namespace else '/clock'
+            cli_args = ['--ros-args', '-r', f'/clock:={clock}']
+        return {'context': self.context, 'namespace': self.namespace,
+                'parameter_overrides': params, 'cli_args': cli_args}
+
+    def __enter__(self) -> 'Harness':
+        """Create the context, the nodes, the executor and the recorder."""
+        ros_environment_defaults()
+        scenario = self.scenario
+        self.context = Context()
+        init_kwargs = {'context': self.context}
+        if self.domain_id is not None:
+            init_kwargs['domain_id'] = int(self.domain_id)
+        rclpy.init(**init_kwargs)
+        try:
+            self._create_nodes(scenario)
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        return self
+
+    def _create_nodes(self, scenario: Scenario) -> None:
+        lockstep = self.mode is Mode.LOCKSTEP
+        vehicle = {f'vehicle.{k}': v for k, v in scenario.vehicle.as_dict().items()}
+        sim_params = dict(vehicle)
+        sim_params.update({
+            'uncertainty': float(scenario.uncertainty), 'seed': int(scenario.seed),
+            'disturbance': scenario.disturbance.value,
+            'current': [float(v) for v in scenario.current] if scenario.current else [],
+            'initial_state': [float(v) for v in scenario.initial_state],
+            'step_period': float(scenario.control_period),
+            'integration_step': float(scenario.integration_step),
+            'mode': self.mode.value, 'real_time_factor': self.real_time_factor,
+            'duration': float(scenario.duration), 'publish_clock': True, 'autostart': False,
+        })
+        controller_params = controller_to_parameters(scenario.controller)
+        controller_params.update({'final_radius': scenario.mission.final_radius,
+                                  'wait_for_plan': lockstep})
+        supervisor_params = {
+            'waypoints': [float(v) for v in scenario.mission.waypoints.ravel()],
+            'acceptance_radius': scenario.mission.acceptance_radius,
+            'final_radius': scenario.mission.final_radius,
+            'publish_every_update': lockstep,
+        }
+        self.simulator = SimulatorNode(**self._node_kwargs(sim_params, sim_time=False))
+        self.supervisor = SupervisorNode(**self._node_kwargs(supervisor_params))
+        self.controller = ControllerNode(**self._node_kwargs(controller_params))
+        self.monitor = _Monitor(**self._node_kwargs({}))
+        self.nodes = [self.simulator, self.supervisor, self.controller, self.monitor]
+        if self.bag is not None:
+            from auv_smc_ros.bag.recorder import Recorder
+            if self.overwrite and os.path.isfile(self.bag):
+                os.remove(self.bag)
+            recorder_node = Node('recorder', **self._node_kwargs({}))
+            self.nodes.append(recorder_node)
+            self.recorder = Recorder(
+                recorder_node, self.bag, list(self.record_topics),
+                message_info=self.executor_kind is not ExecutorKind.EVENTS)
+            add_metadata = getattr(self.recorder.writer, 'add_metadata', None)
+            if add_metadata is not None:
+                add_metadata('auv_smc_ros', {
+                    'scenario': scenario.name,
+                    'scenario_yaml': yaml.safe_dump(scenario_to_mapping(scenario),
+                                                    sort_keys=False),
+                    'mode': self.mode.value})
+        if self.executor_kind is ExecutorKind.EVENTS:
+            from rclpy.experimental import EventsExecutor
+            self.executor = EventsExecutor(context=self.context)
+        else:
+            self.executor = SingleThreadedExecutor(context=self.context)
+        for node in self.nodes:
+            self.executor.add_node(node)
+
+    def __exit__(self, exc_type, exc, traceback) -> None:
+        """Close the bag, destroy the nodes and shut the context down, whatever happened."""
+        if self.recorder is not None:
+            try:
+                self.recorder.close()
+            finally:
+                self.recorder = None
+        if self.executor is not None:
+            self.executor.shutdown()
+            self.executor = None
+        for node in self.nodes:
+            node.destroy_node()
+        self.nodes = []
+        if self.context is not None:
+            self.context.try_shutdown()
+            self.context = None
+
+    # -- running ---------------------------------------------------------------------------
+    def _spin_until(self, condition, timeout_s: float, what: str) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not condition():
+            if time.monotonic() > deadline:
+                raise HarnessError(f'timed out after {timeout_s:.0f} s waiting for {what}')
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def _graph_ready(self) -> bool:
+        sim, ctl, sup = self.simulator, self.controller, self.supervisor
+        subscribers = 4 if self.recorder is None else 5
+        if sim.odom_pub.get_subscription_count() < subscribers - 1:   # sup, ctl, monitor
+            return False
+        if ctl.wrench_pub.get_subscription_count() < subscribers - 2:  # sim, monitor
+            return False
+        if sup.plan_pub.get_subscription_count() < subscribers - 2:    # ctl, monitor
+            return False
+        if self.recorder is not None:
+            wanted = [self.recorder._node.resolve_topic_name(t) for t in self.record_topics
+                      if t in ('odom', 'wrench_cmd', 'plan')]
+            if not set(wanted) <= set(self.recorder.subscribed_topics):
+                return False
+        return True
+
+    def run(self) -> HarnessResult:
+        """Run the scenario to completion (or its duration) and return what was measured."""
+        if self.executor is None:
+            raise HarnessError('use the harness as a context manager: with Harness(...) as h')
+        self._spin_until(self._graph_ready, self.start_timeout_s, 'the nodes to discover '
+                         'each other')
+        sim = self.simulator
+        if self.stop_when_complete:
+            def hook(node: SimulatorNode) -> None:
+                if _mission_complete(node, self.supervisor):
+                    node.finished = True
+                    node.running = False
+            sim.step_hook = hook
+        started = time.perf_counter()
+        sim.start()
+        last_progress, last_step = time.monotonic(), -1
+        while sim.running:
+            if self.mode is Mode.LOCKSTEP:
+                self.executor.spin_once(timeout_sec=0.5)
+            else:
+                self.executor.spin_once(timeout_sec=0.05)
+            if sim.step_index != last_step:
+                last_step, last_progress = sim.step_index, time.monotonic()
+            elif time.monotonic() - last_progress > self.stall_timeout_s:
+                raise HarnessError(f'the closed loop stalled at t = {sim.t:.3f} s (no command '
+                                   f'for {self.stall_timeout_s:.0f} s)')
+        wall = time.perf_counter() - started
+        # Collect the answer to the last odometry, and everything still in flight.
+        final_stamp = sim.stamp_ns
+        self._spin_until(lambda: self._has_wrench(final_stamp) and self._recorded_all(), 5.0,
+                         'the last command')
+        return self._result(wall, sim.step_index)
+
+    def _recorded_all(self) -> bool:
+        if self.recorder is None:
+            return True
+        counts = self.recorder.counts
+        monitor = self.monitor
+        return all(counts.get(self.recorder._node.resolve_topic_name(name), 0) >= len(seen)
+                   for name, seen in (('odom', monitor.odom), ('wrench_cmd', monitor.wrench)))
+
+    def _has_wrench(self, stamp_ns: int) -> bool:
+        if not self.monitor.wrench:
+            return False
+        last = deserialize_message(self.monitor.wrench[-1], WrenchStamped)
+        return time_to_ns(last.header.stamp) >= stamp_ns
+
+    def _result(self, wall: float, steps: int) -> HarnessResult:
+        odom = [deserialize_message(b, Odometry) for b in self.monitor.odom]
+        wrench = {time_to_ns(m.header.stamp): wrench_to_tau(m)
+                  for m in (deserialize_message(b, WrenchStamped) for b in self.monitor.wrench)}
+        plans = [deserialize_message(b, Path) for b in self.monitor.plan]
+        plan_stamps = [time_to_ns(p.header.stamp) for p in plans]
+        mission = self.scenario.mission
+        stamps, rows = [], []
+        for msg in odom:
+            stamp = time_to_ns(msg.header.stamp)
+            if stamps and stamp <= stamps[-1]:
+                continue   # a resent odometry (lockstep watchdog) or a duplicate
+            stamps.append(stamp)
+            rows.append(odometry_to_state(msg))
+        stamps_arr = np.array(stamps, dtype=np.int64)
+        state = np.array(rows).reshape(-1, 6)
+        tau = np.array([wrench.get(s, np.array([np.nan, np.nan])) for s in stamps]).reshape(-1, 2)
+        sigma = np.zeros(len(stamps), dtype=np.int64)
+        j = -1
+        for i, stamp in enumerate(stamps):
+            while j + 1 < len(plans) and plan_stamps[j + 1] <= stamp:
+                j += 1
+            remaining = 0 if j < 0 else len(plans[j].poses)
+            sigma[i] = mission.n - remaining if remaining else mission.n - 1
+        t = stamps_arr * 1e-9
+        answered = ~np.isnan(tau[:, 0])
+        metrics = compute_metrics(t[answered], state[answered], tau[answered], sigma[answered],
+                                  mission.waypoints, mission.final_radius,
+                                  self.scenario.control_period)
+        metrics.update(scenario=self.scenario.name, mode=self.mode.value,
+                       executor=self.executor_kind.value, wall_time_s=wall,
+                       steps_per_second=steps / wall if wall > 0 else None,
+                       unanswered_odometry=int((~answered).sum()))
+        latencies = list(self.simulator.latencies_s)
+        if self.mode is Mode.REALTIME and latencies:
+            lat = np.array(latencies)
+            metrics.update(latency_median_ms=float(np.median(lat) * 1e3),
+                           latency_p99_ms=float(np.percentile(lat, 99) * 1e3),
+                           latency_max_ms=float(lat.max() * 1e3),
+                           missed_periods=int(self.simulator.missed_periods))
+        counts = {}
+        if self.recorder is not None:
+            counts = dict(self.recorder.counts)
+        return HarnessResult(t=t, state=state, tau=tau, sigma=sigma, metrics=metrics,
+                             wall_time_s=wall, steps=steps, latencies_s=latencies,
+                             missed_periods=self.simulator.missed_periods, bag=self.bag,
+                             counts=counts)
+
+
+def plan_points_at(plans: List[Path], stamp_ns: int) -> np.ndarray:
+    """Return the points of the latest plan stamped at or before ``stamp_ns``."""
+    chosen = None
+    for plan in plans:
+        if time_to_ns(plan.header.stamp) <= stamp_ns:
+            chosen = plan
+    return np.empty((0, 2)) if chosen is None else path_to_points(chosen)
+
+
+__all__ = ['BALL_TOLERANCE', 'ExecutorKind', 'Harness', 'HarnessError', 'HarnessResult',
+           'Mode', 'plan_points_at', 'RECORDED_TOPICS']

@@ -1,0 +1,209 @@
+"""
+Controller node: odometry and plan in, wrench commands out (Theorem 2).
+
+More than one pose in ``plan``: the way-point law (45)-(48) towards the first; exactly one: the
+DP law (17)-(18); none, or disabled: a zero wrench. Every command is stamped with the stamp of
+the odometry it answers. All control logic is in :mod:`auv_smc_ros.core.smc`.
+"""
+
+import math
+from typing import Any, Dict, List, Optional
+
+from auv_smc_ros.core.scenario import controller_from_parameters, controller_to_parameters
+from auv_smc_ros.core.smc import control_for_plan, ControllerConfig, ControlMode
+from auv_smc_ros.nodes import diagnostics, qos
+from auv_smc_ros.nodes.common import run_node
+from auv_smc_ros.nodes.conversions import (odometry_to_state, path_to_points, time_to_ns,
+                                           wrench_command)
+from auv_smc_ros.nodes.params import ParameterSet, ParamSpec
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry, Path
+import numpy as np
+from rclpy.node import Node
+from std_srvs.srv import SetBool
+
+_DESCRIPTIONS = {
+    'dp.k': 'slope k of the tanh surge reference, eq. (15) [1/m]',
+    'dp.c1': 'DP surge speed far from the goal c1, eq. (15) [m/s]',
+    'dp.c2': 'DP bearing surface slope c2, eq. (16) [1/s]',
+    'dp.W1': 'DP surge reaching gain W1, eq. (17) [m/s^2]',
+    'dp.W2': 'DP yaw reaching gain W2, eq. (18) [rad/s^2]',
+    'dp.phi': 'DP boundary layer phi of sat(), eq. (36)',
+    'waypoint.u_d': 'transit surge speed u_d, eq. (45) [m/s]',
+    'waypoint.c': 'transit bearing surface slope c, eq. (46) [1/s]',
+    'waypoint.W1': 'transit surge reaching gain W1_bar, eq. (47) [m/s^2]',
+    'waypoint.W2': 'transit yaw reaching gain W2_bar, eq. (48) [rad/s^2]',
+    'waypoint.phi': 'transit boundary layer phi, eq. (36)',
+    'bounds.D1': 'bound D1 on |d1| [m/s^2]',
+    'bounds.D2': 'bound D2 on |d2| [m/s^2]',
+    'bounds.D3': 'bound D3 on |d3| [rad/s^2]',
+    'lemma1.K1': 'Lemma-1 surge gain K1 > D1, eq. (9) [m/s^2]',
+    'lemma1.K2': 'Lemma-1 yaw gain K2 > D3, eq. (10) [rad/s^2]',
+    'lemma1.radius': 'below this distance the e = 0 branch (Lemma 1) is used [m]',
+    'fbar_form': 'beta-double-dot model: chain (corrected, PAPER_NOTES erratum 1) or paper',
+    'vehicle.m': 'nominal mass [kg]',
+    'vehicle.Iz': 'nominal yaw inertia [kg m^2]',
+    'vehicle.X_udot': 'nominal surge added mass [kg]',
+    'vehicle.Y_vdot': 'nominal sway added mass [kg]',
+    'vehicle.N_rdot': 'nominal yaw added inertia [kg m^2]',
+    'vehicle.X_u': 'nominal linear surge damping [kg/s]',
+    'vehicle.Y_v': 'nominal linear sway damping [kg/s]',
+    'vehicle.N_r': 'nominal linear yaw damping [kg m^2/s]',
+    'vehicle.length': 'vehicle length [m]',
+}
+
+
+def controller_specs(defaults: ControllerConfig = ControllerConfig()) -> List[ParamSpec]:
+    """Return the controller's parameters with their defaults, descriptions and ranges."""
+    values = controller_to_parameters(defaults)
+    specs = []
+    for name, value in values.items():
+        low, high = (None, None)
+        if name.split('.')[0] in ('dp', 'waypoint', 'bounds', 'lemma1'):
+            low, high = 0.0, 1e6
+        specs.append(ParamSpec(name, value, _DESCRIPTIONS[name], low, high))
+    specs += [
+        ParamSpec('final_radius', 0.5, 'radius eps of the DP goal neighbourhood, eq. (14) [m]; '
+                  'match the supervisor\'s final_radius', 0.0, 1e6),
+        ParamSpec('odom_timeout', 0.5, 'odometry older than this [s, node clock] stops the '
+                  'vehicle: zero wrench and ERROR diagnostics', 0.0, 3600.0),
+        ParamSpec('wait_for_plan', False, 'lockstep: answer odometry only once the plan '
+                  'stamped with the same time has arrived (the harness sets it)'),
+        ParamSpec('diagnostics_period', 1.0, 'period of /diagnostics [s, node clock]',
+                  0.0, 3600.0),
+    ]
+    return specs
+
+
+class ControllerSettings:
+    """Validated controller parameters: the core config plus the node's own settings."""
+
+    def __init__(self, values: Dict[str, Any]) -> None:
+        core = {k: v for k, v in values.items()
+                if k.split('.')[0] in ('dp', 'waypoint', 'bounds', 'lemma1', 'vehicle')
+                or k == 'fbar_form'}
+        self.config = controller_from_parameters(core, source='controller parameters')
+        self.final_radius = _positive(values, 'final_radius')
+        self.odom_timeout = _positive(values, 'odom_timeout')
+        self.diagnostics_period = _positive(values, 'diagnostics_period')
+        self.wait_for_plan = bool(values['wait_for_plan'])
+
+
+def _positive(values: Dict[str, Any], name: str) -> float:
+    value = float(values[name])
+    if not math.isfinite(value) or value <= 0.0:
+        raise ValueError(f'{name} must be a finite number > 0, got {values[name]!r}')
+    return value
+
+
+class ControllerNode(Node):
+    """The SMC controller as a ROS 2 node (``ros2 run auv_smc_ros controller``)."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('controller', **kwargs)
+        self.params = ParameterSet(self, controller_specs(), ControllerSettings)
+        self.enabled = True
+        self.plan = np.empty((0, 2))
+        self.plan_stamp_ns: Optional[int] = None
+        self.pending_odom: Optional[Odometry] = None
+        self.last_odom_time = None
+        self.last_output = None
+        self.timed_out = False
+        self.commands = 0
+        self._next_diagnostics_ns = 0
+        self.wrench_pub = self.create_publisher(WrenchStamped, 'wrench_cmd', qos.STREAM)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
+        self.create_subscription(Odometry, 'odom', self.on_odom, qos.STREAM)
+        self.create_subscription(Path, 'plan', self.on_plan, qos.LATCHED)
+        self.create_service(SetBool, '~/enable', self.on_enable)
+        self.create_timer(0.1, self.check_timeout)
+        self.get_logger().info('controller ready: odom + plan -> wrench_cmd')
+
+    @property
+    def settings(self) -> ControllerSettings:
+        """Return the current validated settings."""
+        return self.params.config
+
+    def on_plan(self, msg: Path) -> None:
+        """Store the remaining way-points; answer a waiting odometry of the same stamp."""
+        self.plan = path_to_points(msg)
+        self.plan_stamp_ns = time_to_ns(msg.header.stamp)
+        if self.pending_odom is not None and self.settings.wait_for_plan:
+            if self.plan_stamp_ns >= time_to_ns(self.pending_odom.header.stamp):
+                odom, self.pending_odom = self.pending_odom, None
+                self.answer(odom)
+
+    def on_odom(self, msg: Odometry) -> None:
+        """Answer odometry with a command (in lockstep, once its plan has arrived)."""
+        self.last_odom_time = self.get_clock().now()
+        if self.timed_out:
+            self.timed_out = False
+            self.get_logger().info('odometry is back: resuming')
+        if self.settings.wait_for_plan and (
+                self.plan_stamp_ns is None
+                or self.plan_stamp_ns < time_to_ns(msg.header.stamp)):
+            self.pending_odom = msg
+            return
+        self.answer(msg)
+
+    def answer(self, msg: Odometry) -> None:
+        """Compute and publish the command for one odometry sample."""
+        settings = self.settings
+        if self.enabled:
+            state = odometry_to_state(msg)
+            out = control_for_plan(state, self.plan, settings.final_radius, settings.config)
+            tau_u, tau_r = float(out.tau_u), float(out.tau_r)
+        else:
+            out, tau_u, tau_r = None, 0.0, 0.0
+        self.wrench_pub.publish(wrench_command(tau_u, tau_r, msg.header.stamp,
+                                               msg.child_frame_id or 'base_link_fsd'))
+        self.commands += 1
+        self.last_output = out
+        stamp_ns = time_to_ns(msg.header.stamp)
+        if stamp_ns >= self._next_diagnostics_ns:
+            self._next_diagnostics_ns = stamp_ns + int(settings.diagnostics_period * 1e9)
+            self.publish_diagnostics(msg.header.stamp)
+
+    def publish_diagnostics(self, stamp, level=diagnostics.OK, message=None) -> None:
+        """Report mode, e, beta, S1, S2 and the last command."""
+        out = self.last_output
+        mode = ControlMode.HOLD if out is None else ControlMode(int(out.mode))
+        if not self.enabled:
+            message = message or 'disabled: zero wrench'
+        values = {'mode': mode.name, 'enabled': self.enabled, 'commands': self.commands}
+        if out is not None:
+            values.update(e=float(out.e), beta=float(out.beta), S1=float(out.s1),
+                          S2=float(out.s2), tau_u=float(out.tau_u), tau_r=float(out.tau_r))
+        self.diag_pub.publish(diagnostics.status_array(
+            stamp, self.get_fully_qualified_name(), level, message or mode.name, values))
+
+    def check_timeout(self) -> None:
+        """Stop the vehicle when odometry has stopped for longer than ``odom_timeout``."""
+        if self.last_odom_time is None or self.timed_out:
+            return
+        age = (self.get_clock().now() - self.last_odom_time).nanoseconds * 1e-9
+        if age > self.settings.odom_timeout:
+            self.timed_out = True
+            now = self.get_clock().now().to_msg()
+            self.wrench_pub.publish(wrench_command(0.0, 0.0, now))
+            self.get_logger().error(f'no odometry for {age:.2f} s (odom_timeout '
+                                    f'{self.settings.odom_timeout} s): zero wrench')
+            self.publish_diagnostics(now, diagnostics.ERROR, f'odometry timeout ({age:.2f} s)')
+
+    def on_enable(self, request: SetBool.Request, response: SetBool.Response):
+        """Enable or disable the controller (disabled: zero wrench on every odometry)."""
+        self.enabled = bool(request.data)
+        response.success = True
+        response.message = 'enabled' if self.enabled else 'disabled: publishing zero wrench'
+        self.get_logger().info(response.message)
+        return response
+
+
+def main(args=None) -> int:
+    """Run ``ros2 run auv_smc_ros controller``."""
+    return run_node('controller', __doc__.strip().splitlines()[0], ControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,260 @@
+"""
+Vehicle simulator node: the REMUS 100 plant (1)-(2) integrated with RK4, publishing odometry.
+
+Two modes (ARCHITECTURE.md, "Time"):
+
+* ``lockstep``: odometry for t_k goes out, and the plant integrates to t_k+1 only when the
+  command stamped t_k has arrived (zero-order hold over the step). Deterministic: the trajectory
+  equals the offline :func:`auv_smc_ros.core.simulate.simulate` of the same scenario.
+* ``realtime``: a steady-clock timer steps the plant every ``step_period / real_time_factor``
+  seconds with the latest command; command latency and missed periods are measured.
+
+With ``publish_clock`` the node is the ``/clock`` source (the other nodes use ``use_sim_time``).
+``~/reset`` puts the vehicle back to ``initial_state`` (sim time keeps running forward).
+"""
+
+import math
+import time
+from typing import Any, Callable, Dict, List, Optional
+
+from auv_smc_ros.core.disturbances import DisturbanceCase, make_disturbance
+from auv_smc_ros.core.simulate import plant_step, substeps
+from auv_smc_ros.core.vehicle import PlantParams, VehicleParams
+from auv_smc_ros.nodes import qos
+from auv_smc_ros.nodes.common import run_node
+from auv_smc_ros.nodes.conversions import (BODY_FRAME, ns_to_time, state_to_odometry,
+                                           time_to_ns, WORLD_FRAME, wrench_to_tau)
+from auv_smc_ros.nodes.params import ParameterSet, ParamSpec
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_srvs.srv import Trigger
+
+LOCKSTEP = 'lockstep'
+REALTIME = 'realtime'
+_VEHICLE = VehicleParams()
+
+
+class SimulatorSettings:
+    """Validated simulator parameters: the plant and the stepping."""
+
+    def __init__(self, values: Dict[str, Any]) -> None:
+        vehicle = VehicleParams.from_mapping(
+            {k.split('.', 1)[1]: v for k, v in values.items() if k.startswith('vehicle.')},
+            source='simulator parameters: vehicle')
+        self.uncertainty = float(values['uncertainty'])
+        self.seed = int(values['seed'])
+        self.true_vehicle = vehicle.perturbed(self.uncertainty, self.seed)
+        self.disturbance = DisturbanceCase.parse(values['disturbance'])
+        current = list(values['current'])
+        if current and len(current) != 2:
+            raise ValueError(f'current must be [] or [magnitude, direction_deg], got {current!r}')
+        self.current = tuple(current) if current else None
+        self.plant = PlantParams(self.true_vehicle,
+                                 make_disturbance(self.disturbance, self.current))
+        self.step_period = float(values['step_period'])
+        self.integration_step = float(values['integration_step'])
+        self.substeps = substeps(self.step_period, self.integration_step)
+        self.step_ns = int(round(self.step_period * 1e9))
+        if abs(self.step_ns * 1e-9 - self.step_period) > 1e-12:
+            raise ValueError(f'step_period must be a whole number of nanoseconds, got '
+                             f'{self.step_period!r}')
+        initial = [float(v) for v in values['initial_state']]
+        if len(initial) != 6 or not all(math.isfinite(v) for v in initial):
+            raise ValueError(f'initial_state must be 6 finite numbers [x, y, psi, u, v, r], got '
+                             f'{initial!r}')
+        self.initial_state = np.array(initial)
+        self.mode = str(values['mode'])
+        if self.mode not in (LOCKSTEP, REALTIME):
+            raise ValueError(f'mode must be "{LOCKSTEP}" or "{REALTIME}", got {self.mode!r}')
+        self.real_time_factor = float(values['real_time_factor'])
+        if not math.isfinite(self.real_time_factor) or self.real_time_factor <= 0:
+            raise ValueError(f'real_time_factor must be > 0, got {self.real_time_factor!r}')
+        self.duration = float(values['duration'])
+        if not math.isfinite(self.duration) or self.duration < 0:
+            raise ValueError(f'duration must be >= 0 (0: run until stopped), got '
+                             f'{self.duration!r}')
+        self.publish_clock = bool(values['publish_clock'])
+        self.autostart = bool(values['autostart'])
+        self.frame_id = str(values['frame_id'])
+        self.child_frame_id = str(values['child_frame_id'])
+
+
+def simulator_specs() -> List[ParamSpec]:
+    """Return the simulator's parameters."""
+    specs = [ParamSpec(f'vehicle.{name}', float(value), f'true plant {name} (before '
+                       'uncertainty), see config/remus100.yaml')
+             for name, value in _VEHICLE.as_dict().items()]
+    specs += [
+        ParamSpec('uncertainty', 0.0, 'plant parameters drawn within +-uncertainty (0.2 = 20 %)',
+                  0.0, 0.99),
+        ParamSpec('seed', 0, 'seed of the uncertainty draw', 0, 2 ** 31 - 1),
+        ParamSpec('disturbance', 'none', 'disturbance case: none, case1, case2, case3 '
+                  '(eqs. 37-39)'),
+        ParamSpec('current', [], 'extra earth-fixed current [magnitude, direction_deg] '
+                  '(Remark 6), [] for none'),
+        ParamSpec('initial_state', [0.0] * 6, 'initial [x, y, psi, u, v, r] [m, m, rad, m/s, '
+                  'm/s, rad/s]'),
+        ParamSpec('step_period', 0.01, 'control/odometry period [s]', 1e-6, 10.0),
+        ParamSpec('integration_step', 0.01, 'RK4 step, a divisor of step_period [s]', 1e-6, 10.0),
+        ParamSpec('mode', LOCKSTEP, 'lockstep (wait for each command) or realtime (timer)'),
+        ParamSpec('real_time_factor', 1.0, 'realtime: simulated seconds per wall second',
+                  1e-3, 1e3),
+        ParamSpec('duration', 0.0, 'stop stepping once sim time reaches this [s]; 0: never',
+                  0.0, 1e9),
+        ParamSpec('publish_clock', True, 'publish /clock (this node is the time source)'),
+        ParamSpec('autostart', True, 'start stepping at once (the harness starts it itself)'),
+        ParamSpec('frame_id', WORLD_FRAME, 'world frame of the odometry pose (NED)'),
+        ParamSpec('child_frame_id', BODY_FRAME, 'body frame of the odometry twist (FRD)'),
+    ]
+    return specs
+
+
+class SimulatorNode(Node):
+    """The simulated vehicle (``ros2 run auv_smc_ros simulator``)."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('simulator', **kwargs)
+        self.params = ParameterSet(self, simulator_specs(), SimulatorSettings)
+        settings = self.settings
+        self.state = settings.initial_state.copy()
+        self.step_index = 0
+        self.tau = np.zeros(2)
+        self.running = False
+        self.finished = False
+        self.stale_commands = 0
+        self.missed_periods = 0
+        self.latencies_s: List[float] = []
+        self.step_hook: Optional[Callable[['SimulatorNode'], None]] = None
+        self._published_wall: Optional[float] = None
+        self._answered = True
+        self._timer = None
+        self.odom_pub = self.create_publisher(Odometry, 'odom', qos.STREAM)
+        self.clock_pub = self.create_publisher(ClockMsg, '/clock', qos.CLOCK) \
+            if settings.publish_clock else None
+        self.create_subscription(WrenchStamped, 'wrench_cmd', self.on_wrench, qos.STREAM)
+        self.create_service(Trigger, '~/reset', self.on_reset)
+        self.get_logger().info(f'simulator ready ({settings.mode}, step {settings.step_period} s)')
+        # Lockstep watchdog on the steady clock: start once a controller is there (autostart),
+        # and send the current odometry again when its command is overdue (a restarted or late
+        # controller then picks the run up where it stopped).
+        self._watchdog = self.create_timer(0.5, self.on_watchdog,
+                                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if settings.autostart and settings.mode == REALTIME:
+            self.start()
+
+    @property
+    def settings(self) -> SimulatorSettings:
+        """Return the current validated settings."""
+        return self.params.config
+
+    @property
+    def stamp_ns(self) -> int:
+        """Return the sim time of the current state [ns]."""
+        return self.step_index * self.settings.step_ns
+
+    @property
+    def t(self) -> float:
+        """Return the sim time of the current state [s] (k * step_period, as offline)."""
+        return self.step_index * self.settings.step_period
+
+    def start(self) -> None:
+        """Publish the first odometry (lockstep) or start the stepping timer (realtime)."""
+        if self.running:
+            return
+        self.running = True
+        settings = self.settings
+        if settings.mode == REALTIME:
+            period = settings.step_period / settings.real_time_factor
+            self._timer = self.create_timer(period, self.on_timer,
+                                            clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.publish_state()
+
+    def publish_state(self) -> None:
+        """Publish /clock and the odometry of the current state."""
+        settings = self.settings
+        stamp = ns_to_time(self.stamp_ns)
+        if self.clock_pub is not None:
+            self.clock_pub.publish(ClockMsg(clock=stamp))
+        self._answered = False
+        self._published_wall = time.perf_counter()
+        self.odom_pub.publish(state_to_odometry(self.state, self.stamp_ns, settings.frame_id,
+                                                settings.child_frame_id))
+
+    def advance(self) -> None:
+        """Integrate over one step with the held command; stop at ``duration``."""
+        settings = self.settings
+        self.state = plant_step(self.t, self.state, self.tau, settings.step_period,
+                                settings.substeps, settings.plant)
+        self.step_index += 1
+        if settings.duration and self.t >= settings.duration - 1e-12:
+            self.finished = True
+        self.publish_state()
+        if self.finished:
+            self.running = False
+            if self._timer is not None:
+                self._timer.cancel()
+        if self.step_hook is not None:
+            self.step_hook(self)
+
+    def on_wrench(self, msg: WrenchStamped) -> None:
+        """Take the command for the current odometry; in lockstep, step on it."""
+        stamp_ns = time_to_ns(msg.header.stamp)
+        if stamp_ns != self.stamp_ns or self._answered:
+            self.stale_commands += 1
+            return
+        tau = wrench_to_tau(msg)
+        if not np.all(np.isfinite(tau)):
+            self.get_logger().error(f'wrench_cmd with non-finite values {tau.tolist()} refused; '
+                                    'holding the previous command')
+            self.stale_commands += 1
+            return
+        self._answered = True
+        self.latencies_s.append(time.perf_counter() - self._published_wall)
+        self.tau = tau
+        if self.settings.mode == LOCKSTEP and self.running and not self.finished:
+            self.advance()
+
+    def on_watchdog(self) -> None:
+        """Lockstep: autostart when peers appear; resend odometry whose command is overdue."""
+        settings = self.settings
+        if settings.mode != LOCKSTEP or self.finished:
+            return
+        if not self.running:
+            if settings.autostart and self.odom_pub.get_subscription_count() > 0 \
+                    and self.count_publishers(self.resolve_topic_name('wrench_cmd')) > 0:
+                self.start()
+            return
+        if not self._answered and time.perf_counter() - self._published_wall > 0.5:
+            self.publish_state()
+
+    def on_timer(self) -> None:
+        """Realtime: step with the latest command; count a missed period if none came."""
+        if not self.running:
+            return
+        if not self._answered:
+            self.missed_periods += 1
+        self.advance()
+
+    def on_reset(self, request: Trigger.Request, response: Trigger.Response):
+        """Put the vehicle back to ``initial_state`` with zero command."""
+        self.state = self.settings.initial_state.copy()
+        self.tau = np.zeros(2)
+        response.success = True
+        response.message = f'reset to {self.state.tolist()} at t = {self.t:.3f} s'
+        self.get_logger().info(response.message)
+        if self.running and self.settings.mode == LOCKSTEP:
+            self.publish_state()
+        return response
+
+
+def main(args=None) -> int:
+    """Run ``ros2 run auv_smc_ros simulator``."""
+    return run_node('simulator', __doc__.strip().splitlines()[0], SimulatorNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
