@@ -159,6 +159,9 @@ class Harness:
         Wall-clock limits for discovery and for a step without progress.
     overwrite : bool
         Replace an existing bag file (otherwise an existing file is an error).
+    send_mission : bool
+        Give the supervisor the scenario's way-points at start-up (otherwise it starts idle
+        and waits for a goal by topic or service).
 
     """
 
@@ -167,7 +170,7 @@ class Harness:
                  private_clock: bool = False, real_time_factor: float = 1.0,
                  domain_id: Optional[int] = None, record_topics=None,
                  start_timeout_s: float = 15.0, stall_timeout_s: float = 10.0,
-                 overwrite: bool = False) -> None:
+                 overwrite: bool = False, send_mission: bool = True) -> None:
         self.scenario = scenario
         self.mode = Mode(mode.value if isinstance(mode, Mode) else mode)
         self.namespace = namespace
@@ -182,10 +185,13 @@ class Harness:
         self.start_timeout_s = start_timeout_s
         self.stall_timeout_s = stall_timeout_s
         self.overwrite = overwrite
+        self.send_mission = send_mission
         self.context: Optional[Context] = None
         self.executor = None
         self.nodes: List[Node] = []
         self.recorder = None
+        self._started = False
+        self._wall = 0.0
 
     # -- set-up ----------------------------------------------------------------------------
     def _node_kwargs(self, overrides: Dict[str, object], sim_time: bool = True) -> dict:
@@ -236,7 +242,8 @@ class Harness:
         controller_params.update({'final_radius': scenario.mission.final_radius,
                                   'wait_for_plan': lockstep})
         supervisor_params = {
-            'waypoints': [float(v) for v in scenario.mission.waypoints.ravel()],
+            'waypoints': [float(v) for v in scenario.mission.waypoints.ravel()]
+            if self.send_mission else [],
             'acceptance_radius': scenario.mission.acceptance_radius,
             'final_radius': scenario.mission.final_radius,
             'publish_every_update': lockstep,
@@ -311,38 +318,62 @@ class Harness:
                 return False
         return True
 
-    def run(self) -> HarnessResult:
-        """Run the scenario to completion (or its duration) and return what was measured."""
+    def run(self, until_s: Optional[float] = None) -> HarnessResult:
+        """
+        Run the closed loop and return everything measured so far.
+
+        Parameters
+        ----------
+        until_s : float, optional
+            Pause once sim time reaches this [s]; a later ``run()`` continues from there (goals
+            and service calls can be sent in between). Default: the scenario's duration, or
+            earlier when the mission is complete.
+
+        """
         if self.executor is None:
             raise HarnessError('use the harness as a context manager: with Harness(...) as h')
-        self._spin_until(self._graph_ready, self.start_timeout_s, 'the nodes to discover '
-                         'each other')
         sim = self.simulator
-        if self.stop_when_complete:
-            def hook(node: SimulatorNode) -> None:
-                if _mission_complete(node, self.supervisor):
-                    node.finished = True
-                    node.running = False
-            sim.step_hook = hook
+        if sim.finished:
+            return self._result(self._wall, sim.step_index)
+        if not self._started:
+            self._spin_until(self._graph_ready, self.start_timeout_s, 'the nodes to discover '
+                             'each other')
+            self._started = True
+
+        def hook(node: SimulatorNode) -> None:
+            if self.stop_when_complete and _mission_complete(node, self.supervisor):
+                node.finished = True
+                node.running = False
+            elif until_s is not None and node.t >= until_s - 1e-12:
+                node.running = False
+        sim.step_hook = hook
         started = time.perf_counter()
         sim.start()
         last_progress, last_step = time.monotonic(), -1
         while sim.running:
-            if self.mode is Mode.LOCKSTEP:
-                self.executor.spin_once(timeout_sec=0.5)
-            else:
-                self.executor.spin_once(timeout_sec=0.05)
+            self.executor.spin_once(timeout_sec=0.5 if self.mode is Mode.LOCKSTEP else 0.05)
             if sim.step_index != last_step:
                 last_step, last_progress = sim.step_index, time.monotonic()
             elif time.monotonic() - last_progress > self.stall_timeout_s:
                 raise HarnessError(f'the closed loop stalled at t = {sim.t:.3f} s (no command '
                                    f'for {self.stall_timeout_s:.0f} s)')
-        wall = time.perf_counter() - started
+        self._wall += time.perf_counter() - started
         # Collect the answer to the last odometry, and everything still in flight.
         final_stamp = sim.stamp_ns
         self._spin_until(lambda: self._has_wrench(final_stamp) and self._recorded_all(), 5.0,
                          'the last command')
-        return self._result(wall, sim.step_index)
+        return self._result(self._wall, sim.step_index)
+
+    def spin_for(self, seconds: float) -> None:
+        """Spin the executor for ``seconds`` of wall time (services, goals) without stepping."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def spin_until_future(self, future, timeout_s: float = 5.0):
+        """Spin until an rclpy future (a service call) completes; return its result."""
+        self._spin_until(future.done, timeout_s, 'a service response')
+        return future.result()
 
     def _recorded_all(self) -> bool:
         if self.recorder is None:
@@ -364,7 +395,9 @@ class Harness:
                   for m in (deserialize_message(b, WrenchStamped) for b in self.monitor.wrench)}
         plans = [deserialize_message(b, Path) for b in self.monitor.plan]
         plan_stamps = [time_to_ns(p.header.stamp) for p in plans]
-        mission = self.scenario.mission
+        # The mission in force at the end (goals may have replaced the scenario's).
+        current = self.supervisor.supervisor
+        mission = self.scenario.mission if current is None else current.mission
         stamps, rows = [], []
         for msg in odom:
             stamp = time_to_ns(msg.header.stamp)
@@ -375,22 +408,34 @@ class Harness:
         stamps_arr = np.array(stamps, dtype=np.int64)
         state = np.array(rows).reshape(-1, 6)
         tau = np.array([wrench.get(s, np.array([np.nan, np.nan])) for s in stamps]).reshape(-1, 2)
-        sigma = np.zeros(len(stamps), dtype=np.int64)
+        # sigma from the plan in force at each sample: n - len(plan); -1 while idle. The metrics
+        # cover the samples since the current mission started (goals may replace missions).
+        sigma = np.full(len(stamps), -1, dtype=np.int64)
+        segment_start = 0
         j = -1
         for i, stamp in enumerate(stamps):
             while j + 1 < len(plans) and plan_stamps[j + 1] <= stamp:
                 j += 1
-            remaining = 0 if j < 0 else len(plans[j].poses)
-            sigma[i] = mission.n - remaining if remaining else mission.n - 1
+            points = np.empty((0, 2)) if j < 0 else path_to_points(plans[j])
+            remaining = points.shape[0]
+            if remaining and np.array_equal(points, mission.waypoints[mission.n - remaining:]):
+                sigma[i] = mission.n - remaining
+            else:
+                segment_start = i + 1
         t = stamps_arr * 1e-9
         answered = ~np.isnan(tau[:, 0])
-        metrics = compute_metrics(t[answered], state[answered], tau[answered], sigma[answered],
+        keep = answered.copy()
+        keep[:segment_start] = False
+        if not keep.any():
+            keep = answered
+        metrics = compute_metrics(t[keep], state[keep], tau[keep], sigma[keep],
                                   mission.waypoints, mission.final_radius,
                                   self.scenario.control_period)
         metrics.update(scenario=self.scenario.name, mode=self.mode.value,
                        executor=self.executor_kind.value, wall_time_s=wall,
                        steps_per_second=steps / wall if wall > 0 else None,
-                       unanswered_odometry=int((~answered).sum()))
+                       unanswered_odometry=int((~answered).sum()),
+                       mission_start_time=float(t[keep][0]) if keep.any() else None)
         latencies = list(self.simulator.latencies_s)
         if self.mode is Mode.REALTIME and latencies:
             lat = np.array(latencies)

@@ -65,7 +65,7 @@ def controller_specs(defaults: ControllerConfig = ControllerConfig()) -> List[Pa
         specs.append(ParamSpec(name, value, _DESCRIPTIONS[name], low, high))
     specs += [
         ParamSpec('final_radius', 0.5, 'radius eps of the DP goal neighbourhood, eq. (14) [m]; '
-                  'match the supervisor\'s final_radius', 0.0, 1e6),
+                  "match the supervisor's final_radius", 0.0, 1e6),
         ParamSpec('odom_timeout', 0.5, 'odometry older than this [s, node clock] stops the '
                   'vehicle: zero wrench and ERROR diagnostics', 0.0, 3600.0),
         ParamSpec('wait_for_plan', False, 'lockstep: answer odometry only once the plan '

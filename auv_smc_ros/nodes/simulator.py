@@ -162,15 +162,23 @@ class SimulatorNode(Node):
         return self.step_index * self.settings.step_period
 
     def start(self) -> None:
-        """Publish the first odometry (lockstep) or start the stepping timer (realtime)."""
-        if self.running:
+        """
+        Start or resume stepping.
+
+        Lockstep: publish the current odometry (again, after a pause); realtime: start the
+        stepping timer.
+        """
+        if self.running or self.finished:
             return
         self.running = True
         settings = self.settings
         if settings.mode == REALTIME:
             period = settings.step_period / settings.real_time_factor
-            self._timer = self.create_timer(period, self.on_timer,
-                                            clock=Clock(clock_type=ClockType.STEADY_TIME))
+            if self._timer is None:
+                self._timer = self.create_timer(period, self.on_timer,
+                                                clock=Clock(clock_type=ClockType.STEADY_TIME))
+            else:
+                self._timer.reset()
         self.publish_state()
 
     def publish_state(self) -> None:
@@ -195,10 +203,10 @@ class SimulatorNode(Node):
         self.publish_state()
         if self.finished:
             self.running = False
-            if self._timer is not None:
-                self._timer.cancel()
         if self.step_hook is not None:
             self.step_hook(self)
+        if not self.running and self._timer is not None:
+            self._timer.cancel()
 
     def on_wrench(self, msg: WrenchStamped) -> None:
         """Take the command for the current odometry; in lockstep, step on it."""

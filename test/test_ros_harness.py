@@ -1,0 +1,105 @@
+"""The three nodes over real DDS in one process: lockstep determinism, namespaces, bags."""
+
+import threading
+
+from auv_smc_ros.core.metrics import trajectory_metrics
+from auv_smc_ros.core.scenario import load_scenario
+from auv_smc_ros.harness import Harness
+import numpy as np
+import pytest
+
+
+def offline_prefix(scenario, rows):
+    trajectory = scenario.run()
+    assert trajectory.t.size >= rows
+    return trajectory
+
+
+@pytest.mark.parametrize('executor, duration, overrides', [
+    ('events', 30.0, {}),
+    ('events', 20.0, {'disturbance': 'case2', 'uncertainty': 0.2, 'seed': 3,
+                      'current': (0.1, 45.0)}),
+    ('single', 8.0, {}),
+])
+def test_lockstep_equals_offline_simulate_step_by_step(executor, duration, overrides):
+    scenario = load_scenario('ros_waypoints').with_overrides(duration=duration, **overrides)
+    with Harness(scenario, executor=executor) as harness:
+        result = harness.run()
+    trajectory = offline_prefix(scenario, result.t.size)
+    rows = result.t.size
+    assert rows == trajectory.t.size  # ran the whole duration
+    np.testing.assert_allclose(result.t, trajectory.t, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(result.state[:, :2], trajectory.state[:, :2], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(result.state, trajectory.state, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(result.tau, trajectory.tau, rtol=0, atol=1e-7)
+    np.testing.assert_array_equal(result.sigma, trajectory.sigma)
+    offline = trajectory_metrics(trajectory)
+    assert result.metrics['switch_times'] == pytest.approx(offline['switch_times'])
+    assert result.metrics['reached'] == offline['reached']
+    assert result.metrics['unanswered_odometry'] == 0
+
+
+def test_mission_stops_when_complete_and_reaches_the_goal(tmp_path):
+    scenario = load_scenario('ros_dp')
+    bag = tmp_path / 'dp.mcap'
+    with Harness(scenario, bag=str(bag)) as harness:
+        result = harness.run()
+    metrics = result.metrics
+    assert metrics['reached'] and metrics['duration'] < scenario.duration
+    assert abs(metrics['final_distance'] - 0.5) <= 0.01 and metrics['final_speed'] <= 1e-3
+    for key in ('switch_times', 'dp_engaged_time', 'time_to_ball', 'tv_tau_u', 'tv_tau_r',
+                'control_energy', 'max_abs_tau_u', 'max_abs_tau_r'):
+        assert key in metrics
+    # Recorded counts equal what went over the topics, read back by an independent reader.
+    from rosbags.highlevel import AnyReader
+    with AnyReader([bag]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        odom_conn = [c for c in reader.connections if c.topic == '/odom']
+        last = None
+        for connection, timestamp, raw in reader.messages(connections=odom_conn):
+            last = reader.deserialize(raw, connection.msgtype)
+    assert counts['/odom'] == result.t.size == len(harness.monitor.odom)
+    assert counts['/wrench_cmd'] == len(harness.monitor.wrench)
+    assert counts['/plan'] == len(harness.monitor.plan)
+    assert counts['/diagnostics'] >= 2
+    assert result.counts == {k: counts[k] for k in result.counts}
+    assert last.pose.pose.position.x == pytest.approx(result.state[-1, 0], abs=1e-12)
+
+
+def test_two_vehicles_in_one_process_do_not_see_each_other():
+    first = load_scenario('ros_waypoints').with_overrides(duration=12.0)
+    second = load_scenario('ros_dp').with_overrides(duration=12.0, disturbance='case1')
+    results = {}
+
+    def run(name, scenario):
+        with Harness(scenario, namespace=f'/{name}', private_clock=True) as harness:
+            topics = {n for n, _ in harness.simulator.get_topic_names_and_types()}
+            results[name] = (harness.run(), topics)
+
+    threads = [threading.Thread(target=run, args=('auv1', first)),
+               threading.Thread(target=run, args=('auv2', second))]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(timeout=120)
+    assert set(results) == {'auv1', 'auv2'}
+    for name, scenario in (('auv1', first), ('auv2', second)):
+        result, topics = results[name]
+        assert f'/{name}/odom' in topics and f'/{name}/wrench_cmd' in topics
+        trajectory = scenario.run()
+        np.testing.assert_allclose(result.state[:, :2], trajectory.state[:, :2], atol=1e-9)
+        np.testing.assert_allclose(result.tau, trajectory.tau, atol=1e-7)
+
+
+def test_realtime_mode_measures_latency_and_missed_periods():
+    scenario = load_scenario('ros_dp').with_overrides(duration=1.0)
+    with Harness(scenario, mode='realtime', real_time_factor=2.0) as harness:
+        result = harness.run()
+    metrics = result.metrics
+    assert metrics['mode'] == 'realtime'
+    assert result.t[-1] == pytest.approx(1.0)
+    assert metrics['latency_median_ms'] > 0 and metrics['latency_p99_ms'] >= \
+        metrics['latency_median_ms']
+    assert 'missed_periods' in metrics
+    # every odometry got its command
+    assert metrics['unanswered_odometry'] <= 1
