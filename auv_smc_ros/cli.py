@@ -5,6 +5,8 @@ Commands
 --------
 simulate   closed-loop offline run of a scenario (pure core, no ROS)
 demo       the main job of ``make demo``
+plot       the paper's figures of a run (bag or trajectory CSV)
+campaign   Monte Carlo robustness study on the vectorised batch
 
 """
 
@@ -14,6 +16,8 @@ from pathlib import Path
 import sys
 from typing import List, Optional
 
+from auv_smc_ros.analysis.campaign import add_campaign_command
+from auv_smc_ros.analysis.plots import add_plot_command
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.metrics import trajectory_metrics
 from auv_smc_ros.core.scenario import load_scenario, Scenario
@@ -149,6 +153,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo = sub.add_parser('demo', help='the main job of make demo')
     demo.add_argument('--out', default='runs', help='output directory (default runs/)')
     demo.set_defaults(func=cmd_demo)
+    add_plot_command(sub)
+    add_campaign_command(sub)
     return parser
 
 

@@ -1,0 +1,231 @@
+"""
+The paper's figures of one run, as PNG files (matplotlib, Agg; no pyplot, no global state).
+
+=========================  ====================================================  =============
+file                       content                                               paper
+=========================  ====================================================  =============
+``path.png``               y against x, every way-point's eps ball, final eps    Figs. 3, 17
+``velocities.png``         u, v, r against time                                  Figs. 4, 15
+``controls.png``           tau_u, tau_r against time                             Figs. 5, 16
+``error_coordinates.png``  e, beta against time                                  Figs. 6, 18
+=========================  ====================================================  =============
+
+As in the paper, x (north) is on the horizontal axis and y (east) on the vertical one. The
+time plots mark every way-point switch (sigma advancing) with a dotted vertical line.
+
+Command: ``python -m auv_smc_ros plot RUN --out DIR``.
+"""
+
+import argparse
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Dict, Tuple, TYPE_CHECKING
+
+from auv_smc_ros.analysis.rundata import load_run, RunData, RunDataError
+import numpy as np
+
+if TYPE_CHECKING:  # matplotlib is imported when a figure is drawn, not with the CLI
+    from matplotlib.figure import Figure
+
+#: Figure names, in the order they are written (file ``<name>.png``).
+FIGURES = ('path', 'velocities', 'controls', 'error_coordinates')
+#: Label of the vertical lines marking way-point switches (hidden from legends).
+SWITCH_LABEL = '_switch'
+
+_TIME_LABEL = 'time t [s]'
+
+
+class PlotError(RunDataError):
+    """A figure cannot be drawn or written."""
+
+
+@dataclass(frozen=True)
+class PlotResult:
+    """
+    What :func:`plot_run` wrote.
+
+    Attributes
+    ----------
+    files : tuple of Path
+        The PNG files, in the order of :data:`FIGURES`.
+    series : dict
+        ``series[figure][label]`` is the (N, 2) array of the points of the line of that label,
+        taken from the figure's matplotlib ``Line2D`` objects (way-point switch markers and
+        the eps circles excluded).
+
+    """
+
+    files: Tuple[Path, ...]
+    series: Dict[str, Dict[str, np.ndarray]]
+
+
+def _mark_switches(ax, run: RunData) -> None:
+    for t in run.switch_times():
+        ax.axvline(t, color='0.5', linestyle=':', linewidth=0.8, label=SWITCH_LABEL)
+
+
+def _time_figure(run: RunData, rows) -> 'Figure':
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(8, 2.4 * len(rows)), layout='constrained')
+    axes = fig.subplots(len(rows), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, (label, values, ylabel) in zip(axes, rows):
+        ax.plot(run.t, values, label=label, linewidth=1.0)
+        _mark_switches(ax, run)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel(_TIME_LABEL)
+    return fig
+
+
+def path_figure(run: RunData) -> 'Figure':
+    """Path y(x) with each way-point's eps_i ball and the final eps_n circle (Figs. 3, 17)."""
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle
+    fig = Figure(figsize=(7, 7), layout='constrained')
+    ax = fig.subplots()
+    ax.plot(run.state[:, 0], run.state[:, 1], label='path', linewidth=1.2)
+    ax.plot(run.state[:1, 0], run.state[:1, 1], 'o', color='k', label='start')
+    known = np.all(np.isfinite(run.waypoints), axis=1)
+    if np.any(known):
+        ax.plot(run.waypoints[known, 0], run.waypoints[known, 1], 'x', color='C3',
+                label='waypoints')
+    for i in np.flatnonzero(known):
+        last = i == run.n - 1
+        ax.add_patch(Circle(tuple(run.waypoints[i]), run.radius(i), fill=False,
+                            linestyle='-' if last else '--', linewidth=1.5 if last else 0.8,
+                            edgecolor='C3' if last else 'C2',
+                            label=f'final eps = {run.final_radius:g} m' if last else
+                            ('_' if i else '') + f'eps_i = {run.acceptance_radius:g} m'))
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.set_xlabel('x (north) [m]')
+    ax.set_ylabel('y (east) [m]')
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc='best', fontsize='small')
+    return fig
+
+
+def velocities_figure(run: RunData) -> 'Figure':
+    """Surge u, sway v and yaw rate r against time (Figs. 4, 15)."""
+    return _time_figure(run, [('u', run.state[:, 3], 'u [m/s]'),
+                              ('v', run.state[:, 4], 'v [m/s]'),
+                              ('r', run.state[:, 5], 'r [rad/s]')])
+
+
+def controls_figure(run: RunData) -> 'Figure':
+    """Surge force tau_u and yaw torque tau_r against time (Figs. 5, 16)."""
+    return _time_figure(run, [('tau_u', run.tau[:, 0], 'tau_u [N]'),
+                              ('tau_r', run.tau[:, 1], 'tau_r [N m]')])
+
+
+def error_figure(run: RunData) -> 'Figure':
+    """Error coordinates e and beta of eq. (3) against time (Figs. 6, 18)."""
+    return _time_figure(run, [('e', run.e, 'e [m]'), ('beta', run.beta, 'beta [rad]')])
+
+
+def make_figures(run: RunData) -> Dict[str, 'Figure']:
+    """Return the figures of :data:`FIGURES`, by name (not yet written)."""
+    makers = {'path': path_figure, 'velocities': velocities_figure,
+              'controls': controls_figure, 'error_coordinates': error_figure}
+    return {name: makers[name](run) for name in FIGURES}
+
+
+def figure_series(fig: 'Figure') -> Dict[str, np.ndarray]:
+    """Return the points of every labelled line of a figure (labels starting with _ skipped)."""
+    series = {}
+    for ax in fig.axes:
+        for line in ax.get_lines():
+            label = str(line.get_label())
+            if not label.startswith('_'):
+                series[label] = np.array(line.get_xydata(), dtype=float)
+    return series
+
+
+def plot_run(run: RunData, out_dir, dpi: int = 110) -> PlotResult:
+    """
+    Write the figures of a run as PNG files.
+
+    Parameters
+    ----------
+    run : RunData
+        The run.
+    out_dir : str or Path
+        Output directory, created if missing.
+    dpi : int
+        Resolution of the PNG files.
+
+    Returns
+    -------
+    PlotResult
+
+    Raises
+    ------
+    PlotError
+        If the directory or a file cannot be written.
+
+    """
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise PlotError(f'cannot create {out}: {err.strerror or err}') from None
+    files, series = [], {}
+    for name, fig in make_figures(run).items():
+        path = out / f'{name}.png'
+        try:
+            fig.savefig(path, dpi=dpi, format='png')
+        except OSError as err:
+            raise PlotError(f'cannot write {path}: {err.strerror or err}') from None
+        series[name] = figure_series(fig)
+        files.append(path)
+    return PlotResult(tuple(files), series)
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    """Draw the figures of a trajectory CSV or an MCAP bag."""
+    from auv_smc_ros.cli import CliError
+    waypoints = final_radius = acceptance_radius = None
+    if args.scenario is not None:
+        from auv_smc_ros.core.scenario import load_scenario
+        mission = load_scenario(args.scenario).mission
+        waypoints, final_radius = mission.waypoints, mission.final_radius
+        acceptance_radius = mission.acceptance_radius
+    if args.final_radius is not None:
+        final_radius = args.final_radius
+    if args.acceptance_radius is not None:
+        acceptance_radius = args.acceptance_radius
+    try:
+        run = load_run(args.run, waypoints=waypoints, final_radius=final_radius,
+                       acceptance_radius=acceptance_radius, namespace=args.namespace)
+        result = plot_run(run, args.out)
+    except RunDataError as err:
+        raise CliError(str(err)) from None
+    for path in result.files:
+        print(path)
+    return 0
+
+
+def add_plot_command(subparsers) -> argparse.ArgumentParser:
+    """Register ``plot`` on the CLI's subparsers."""
+    parser = subparsers.add_parser(
+        'plot', help="the paper's figures of a run (trajectory CSV or MCAP bag)",
+        description='Write path.png, velocities.png, controls.png and error_coordinates.png '
+                    'of a run: a trajectory CSV of "simulate --trajectory" or an MCAP bag of '
+                    'the nodes (odom, wrench_cmd, plan).')
+    parser.add_argument('run', type=Path, metavar='RUN', help='trajectory CSV or MCAP bag')
+    parser.add_argument('--out', type=Path, default=Path('plots'),
+                        help='output directory (default plots/)')
+    parser.add_argument('--scenario', metavar='NAME_OR_PATH',
+                        help='take the way-points and radii from this scenario')
+    parser.add_argument('--final-radius', type=float, metavar='M',
+                        help='eps_n of the final circle [m] (default 0.5)')
+    parser.add_argument('--acceptance-radius', type=float, metavar='M',
+                        help='eps_i of the intermediate balls [m] (default 1.0)')
+    parser.add_argument('--namespace', metavar='NS',
+                        help='vehicle namespace in a bag holding several (e.g. /auv)')
+    parser.set_defaults(func=cmd_plot)
+    return parser
+
+
+__all__ = ['add_plot_command', 'cmd_plot', 'controls_figure', 'error_figure', 'FIGURES',
+           'figure_series', 'make_figures', 'path_figure', 'plot_run', 'PlotError',
+           'PlotResult', 'SWITCH_LABEL', 'velocities_figure']

@@ -1,0 +1,318 @@
+"""
+One recorded run, from a trajectory CSV or an MCAP bag, as a :class:`RunData`.
+
+Two sources give the same arrays:
+
+* a CSV of ``python -m auv_smc_ros simulate --trajectory FILE.csv`` (columns
+  :data:`~auv_smc_ros.core.simulate.TRAJECTORY_COLUMNS`); the way-points are not in the file,
+  so each one that was current is recovered from the logged error coordinates,
+  ``p_sigma = (x + e cos(psi + beta), y + e sin(psi + beta))`` (the inverse of eq. (3)), unless
+  they are given;
+* an MCAP bag of the ROS nodes (topics matched by their last name component, so ``/auv/odom``
+  is ``odom``): ``odom`` gives t and the state, ``wrench_cmd`` the command answering each
+  odometry stamp, ``plan`` the remaining way-points. The mission is the first non-empty plan;
+  at an odometry stamp the plan in effect is the last one stamped at or before it, and
+  ``sigma = n - len(plan)``; an empty plan (or none yet) is idle, ``sigma = -1``. e and beta
+  are computed from the odometry and the current plan point with eq. (3).
+
+Times are seconds from the first sample. Every problem with the file is a
+:class:`RunDataError` with a one-line message naming it.
+"""
+
+import bisect
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Dict, List, Optional, Tuple, Union
+
+from auv_smc_ros.core.geometry import error_coordinates
+from auv_smc_ros.core.simulate import TRAJECTORY_COLUMNS
+from auv_smc_ros.core.vehicle import STATE_SIZE
+import numpy as np
+
+#: eps_n used when neither the file nor the caller gives it [m] (the paper's 0.5 m).
+DEFAULT_FINAL_RADIUS = 0.5
+#: eps_i used when neither the file nor the caller gives it [m] (the paper's 1 m).
+DEFAULT_ACCEPTANCE_RADIUS = 1.0
+#: sigma of a sample taken while no way-point is active (empty plan).
+IDLE = -1
+
+_MCAP_MAGIC = b'\x89MCAP0\r\n'
+_TOPIC_TYPES = {'odom': 'nav_msgs/msg/Odometry', 'wrench_cmd': 'geometry_msgs/msg/WrenchStamped',
+                'plan': 'nav_msgs/msg/Path'}
+
+PathLike = Union[str, Path]
+
+
+class RunDataError(ValueError):
+    """A run file is missing, of an unknown kind, or not what it claims to be (one line)."""
+
+
+def _readonly(array: np.ndarray, dtype=float) -> np.ndarray:
+    out = np.array(array, dtype=dtype)
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True)
+class RunData:
+    """
+    The samples of one run, row k at time ``t[k]``, whatever the source.
+
+    Parameters
+    ----------
+    t : ndarray, shape (K,)
+        Time from the first sample [s].
+    state : ndarray, shape (K, 6)
+        ``[x, y, psi, u, v, r]`` [m, m, rad, m/s, m/s, rad/s], x north, y east (NED).
+    tau : ndarray, shape (K, 2)
+        Command ``(tau_u [N], tau_r [N m])`` applied from ``t[k]``; NaN where none is known.
+    e, beta : ndarray, shape (K,)
+        Distance [m] and bearing [rad] of the current way-point, eq. (3); NaN while idle.
+    sigma : ndarray, shape (K,)
+        Current way-point index (0-based), :data:`IDLE` while no way-point is active.
+    waypoints : ndarray, shape (n, 2)
+        The mission [m]; a row is NaN when the point could not be recovered.
+    final_radius : float
+        eps_n of the final neighbourhood [m].
+    acceptance_radius : float
+        eps_i of the intermediate balls [m].
+    source : str
+        Where the data came from.
+
+    """
+
+    t: np.ndarray
+    state: np.ndarray
+    tau: np.ndarray
+    e: np.ndarray
+    beta: np.ndarray
+    sigma: np.ndarray
+    waypoints: np.ndarray
+    final_radius: float = DEFAULT_FINAL_RADIUS
+    acceptance_radius: float = DEFAULT_ACCEPTANCE_RADIUS
+    source: str = ''
+
+    def __post_init__(self) -> None:
+        """Check the shapes and store read-only copies (the inputs are never changed)."""
+        t = _readonly(self.t).reshape(-1)
+        count = t.size
+        shapes = {'state': (count, STATE_SIZE), 'tau': (count, 2), 'e': (count,),
+                  'beta': (count,), 'sigma': (count,)}
+        for name, shape in shapes.items():
+            value = _readonly(getattr(self, name), np.int64 if name == 'sigma' else float)
+            if value.shape != shape:
+                raise RunDataError(f'{self.source or "run"}: {name} has shape {value.shape}, '
+                                   f'expected {shape}')
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, 't', t)
+        object.__setattr__(self, 'waypoints', _readonly(self.waypoints).reshape(-1, 2))
+        for name in ('final_radius', 'acceptance_radius'):
+            value = float(getattr(self, name))
+            if not (np.isfinite(value) and value > 0):
+                raise RunDataError(f'{name} must be a finite number > 0, got {value!r}')
+            object.__setattr__(self, name, value)
+        if count == 0:
+            raise RunDataError(f'{self.source or "run"}: no samples')
+
+    @property
+    def n(self) -> int:
+        """Return the number of way-points of the mission."""
+        return int(self.waypoints.shape[0])
+
+    def radius(self, index: int) -> float:
+        """Ball radius of way-point ``index`` [m]: eps_i, or eps_n for the last one."""
+        return self.final_radius if index >= self.n - 1 else self.acceptance_radius
+
+    def switch_times(self) -> np.ndarray:
+        """Return the distinct times [s] at which sigma advanced to a later way-point."""
+        before, after = self.sigma[:-1], self.sigma[1:]
+        advanced = np.flatnonzero((before >= 0) & (after > before))
+        return self.t[advanced + 1].copy()
+
+
+def load_run(path: PathLike, *, waypoints=None, final_radius: Optional[float] = None,
+             acceptance_radius: Optional[float] = None,
+             namespace: Optional[str] = None) -> RunData:
+    """
+    Read a run from a trajectory CSV or an MCAP bag (a rosbag2 directory with one .mcap too).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    waypoints : array_like, shape (n, 2), optional
+        The mission [m] (default: from the file, see the module notes).
+    final_radius, acceptance_radius : float, optional
+        eps_n and eps_i [m] (default :data:`DEFAULT_FINAL_RADIUS`,
+        :data:`DEFAULT_ACCEPTANCE_RADIUS`).
+    namespace : str, optional
+        The vehicle's namespace in a bag holding several (``/auv``).
+
+    Returns
+    -------
+    RunData
+
+    Raises
+    ------
+    RunDataError
+        If the file is missing, neither CSV nor MCAP, or lacks what a run needs.
+
+    """
+    path = Path(path)
+    if path.is_dir():
+        bags = sorted(path.glob('*.mcap'))
+        if len(bags) != 1:
+            raise RunDataError(f'{path}: a directory must hold exactly one .mcap file, '
+                               f'found {len(bags)}')
+        path = bags[0]
+    try:
+        with open(path, 'rb') as stream:
+            head = stream.read(len(_MCAP_MAGIC))
+    except FileNotFoundError:
+        raise RunDataError(f'{path}: no such file') from None
+    except OSError as err:
+        raise RunDataError(f'{path}: cannot read ({err.strerror or err})') from None
+    radii = {'final_radius': DEFAULT_FINAL_RADIUS if final_radius is None else final_radius,
+             'acceptance_radius': (DEFAULT_ACCEPTANCE_RADIUS if acceptance_radius is None
+                                   else acceptance_radius)}
+    if head == _MCAP_MAGIC:
+        return _from_bag(path, waypoints, namespace, radii)
+    if path.suffix.lower() == '.mcap':
+        raise RunDataError(f'{path}: not an MCAP file (no MCAP magic at the start)')
+    return _from_csv(path, waypoints, radii)
+
+
+def _from_csv(path: Path, waypoints, radii: Dict[str, float]) -> RunData:
+    try:
+        with open(path, 'r', encoding='utf-8') as stream:
+            header = stream.readline()
+            rows = stream.read()
+    except UnicodeDecodeError:
+        raise RunDataError(f'{path}: neither a trajectory CSV nor an MCAP bag') from None
+    columns = [c.strip() for c in header.strip().split(',')]
+    missing = [c for c in TRAJECTORY_COLUMNS if c not in columns]
+    if missing:
+        raise RunDataError(f'{path}: not a trajectory CSV: missing column(s) '
+                           f'{", ".join(missing)} (expected {",".join(TRAJECTORY_COLUMNS)})')
+    lines = [line for line in rows.splitlines() if line.strip()]
+    if not lines:
+        raise RunDataError(f'{path}: trajectory CSV has no rows')
+    try:
+        table = np.array([[float(v) for v in line.split(',')] for line in lines])
+    except ValueError as err:
+        raise RunDataError(f'{path}: trajectory CSV has a non-numeric value ({err})') from None
+    if table.ndim != 2 or table.shape[1] != len(columns):
+        raise RunDataError(f'{path}: trajectory CSV rows must have {len(columns)} values')
+    col = {name: table[:, columns.index(name)] for name in TRAJECTORY_COLUMNS}
+    state = np.column_stack([col[n] for n in ('x', 'y', 'psi', 'u', 'v', 'r')])
+    sigma = col['sigma']
+    if not np.all(np.isfinite(sigma)) or np.any(sigma != np.round(sigma)):
+        raise RunDataError(f'{path}: sigma must hold integer way-point indices')
+    sigma = sigma.astype(np.int64)
+    if waypoints is None:
+        waypoints = recover_waypoints(state, col['e'], col['beta'], sigma)
+    tau = np.column_stack((col['tau_u'], col['tau_r']))
+    return RunData(col['time'] - col['time'][0], state, tau, col['e'], col['beta'], sigma,
+                   waypoints, source=str(path), **radii)
+
+
+def recover_waypoints(state: np.ndarray, e: np.ndarray, beta: np.ndarray,
+                      sigma: np.ndarray) -> np.ndarray:
+    """
+    Recover the way-points from logged error coordinates (inverse of eq. (3)).
+
+    Parameters
+    ----------
+    state : ndarray, shape (K, 6)
+        ``[x, y, psi, u, v, r]``.
+    e, beta : ndarray, shape (K,)
+        Distance [m] and bearing [rad] of the current way-point.
+    sigma : ndarray, shape (K,)
+        Current way-point index.
+
+    Returns
+    -------
+    ndarray, shape (max(sigma) + 1, 2)
+        The median position of each way-point over the samples it was current [m]; NaN for
+        indices that never were (skipped in one sample).
+
+    """
+    state, e, beta = np.asarray(state, float), np.asarray(e, float), np.asarray(beta, float)
+    sigma = np.asarray(sigma, dtype=np.int64)
+    count = int(sigma.max()) + 1 if sigma.size and sigma.max() >= 0 else 0
+    points = np.full((count, 2), np.nan)
+    angle = state[:, 2] + beta
+    targets = np.column_stack((state[:, 0] + e * np.cos(angle), state[:, 1] + e * np.sin(angle)))
+    for index in range(count):
+        rows = (sigma == index) & np.all(np.isfinite(targets), axis=1)
+        if np.any(rows):
+            points[index] = np.median(targets[rows], axis=0)
+    return points
+
+
+def _split_topic(topic: str) -> Tuple[str, str]:
+    namespace, _, name = topic.rpartition('/')
+    return namespace or '/', name
+
+
+def _normalize_namespace(namespace: str) -> str:
+    return '/' + namespace.strip('/')
+
+
+def _from_bag(path: Path, waypoints, namespace: Optional[str],
+              radii: Dict[str, float]) -> RunData:
+    from auv_smc_ros.bag.errors import BagError
+    from auv_smc_ros.bag.reader import deserialize, read_messages
+    from auv_smc_ros.bag.schema import normalize_type_name
+    from auv_smc_ros.nodes.conversions import (
+        odometry_to_state, path_to_points, time_to_ns, wrench_to_tau)
+
+    wanted = None if namespace is None else _normalize_namespace(namespace)
+    found: Dict[str, Dict[str, list]] = {}
+    try:
+        for message in read_messages(path, recover=True):
+            space, name = _split_topic(message.topic)
+            if name not in _TOPIC_TYPES or (wanted is not None and space != wanted):
+                continue
+            if normalize_type_name(message.type_name) != _TOPIC_TYPES[name]:
+                raise RunDataError(f'{path}: topic {message.topic} has type '
+                                   f'{message.type_name}, expected {_TOPIC_TYPES[name]}')
+            found.setdefault(space, {k: [] for k in _TOPIC_TYPES})[name].append(
+                deserialize(message.data, message.type_name))
+    except BagError as err:
+        raise RunDataError(str(err).splitlines()[0]) from None
+    spaces = sorted(s for s, topics in found.items() if topics['odom'])
+    if not spaces:
+        where = '' if wanted is None else f' under namespace {wanted}'
+        raise RunDataError(f'{path}: no odom (nav_msgs/msg/Odometry) messages{where}')
+    if len(spaces) > 1:
+        raise RunDataError(f'{path}: odom in several namespaces ({", ".join(spaces)}); '
+                           'choose one with --namespace')
+    topics = found[spaces[0]]
+    odom_ns = np.array([time_to_ns(m.header.stamp) for m in topics['odom']], dtype=np.int64)
+    state = np.array([odometry_to_state(m) for m in topics['odom']])
+    commands = {time_to_ns(m.header.stamp): wrench_to_tau(m) for m in topics['wrench_cmd']}
+    tau = np.array([commands.get(int(s), (np.nan, np.nan)) for s in odom_ns], dtype=float)
+    plans: List[Tuple[int, np.ndarray]] = sorted(
+        ((time_to_ns(m.header.stamp), path_to_points(m)) for m in topics['plan']),
+        key=lambda item: item[0])
+    if waypoints is None:
+        waypoints = next((path_to_points(m) for m in topics['plan'] if len(m.poses)),
+                         np.empty((0, 2)))
+    waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+    total = waypoints.shape[0]
+    stamps = [s for s, _ in plans]
+    sigma = np.full(odom_ns.size, IDLE, dtype=np.int64)
+    targets = np.full((odom_ns.size, 2), np.nan)
+    for k, stamp in enumerate(odom_ns):
+        i = bisect.bisect_right(stamps, int(stamp)) - 1
+        if i >= 0 and len(plans[i][1]):
+            sigma[k] = max(total - len(plans[i][1]), 0)
+            targets[k] = plans[i][1][0]
+    e, beta = error_coordinates(state, targets)
+    t = (odom_ns - odom_ns[0]) * 1e-9
+    return RunData(t, state, tau, e, beta, sigma, waypoints, source=str(path), **radii)
+
+
+__all__ = ['DEFAULT_ACCEPTANCE_RADIUS', 'DEFAULT_FINAL_RADIUS', 'IDLE', 'load_run',
+           'recover_waypoints', 'RunData', 'RunDataError']

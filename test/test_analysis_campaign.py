@@ -1,0 +1,178 @@
+"""The robustness campaign: batch = single runs, report = per-run metrics, workers invariant."""
+
+import json
+import math
+from pathlib import Path
+
+from auv_smc_ros.analysis.campaign import (
+    CampaignConfig, CampaignError, ProgressBar, run_campaign, summarize, SUMMARY_METRICS)
+from auv_smc_ros.cli import main
+from auv_smc_ros.core.batch import simulate_scenario_seeds
+from auv_smc_ros.core.disturbances import DisturbanceCase
+from auv_smc_ros.core.scenario import config_dir, load_scenario
+import numpy as np
+import pytest
+
+FAST = ['--duration', '12', '--control-period', '0.01']
+SCALARS = ('dp_engaged_time', 'time_to_ball', 'final_distance', 'final_speed', 'max_abs_tau_u',
+           'max_abs_tau_r', 'tv_tau_u', 'tv_tau_r', 'control_energy', 'duration')
+
+
+def _assert_metrics_equal(batch: dict, single: dict, tol=1e-9):
+    assert batch['reached'] == single['reached']
+    assert batch['samples'] == single['samples']
+    np.testing.assert_allclose(batch['switch_times'], single['switch_times'], atol=tol)
+    for key in SCALARS:
+        if single[key] is None:
+            assert batch[key] is None, key
+        else:
+            assert batch[key] == pytest.approx(single[key], rel=tol, abs=tol), key
+
+
+@pytest.fixture(scope='module')
+def near_dp(tmp_path_factory):
+    """Return a DP scenario file with a near target, so some runs reach it within 12 s."""
+    text = (config_dir() / 'scenarios' / 'paper_dp.yaml').read_text()
+    text = text.replace('name: paper_dp', 'name: near_dp')
+    text = text.replace('waypoints: [[8.0, 10.0]]', 'waypoints: [[3.0, 1.0]]')
+    text = text.replace('phi: 0.001}', 'phi: 0.05}')
+    path = tmp_path_factory.mktemp('scenario') / 'near_dp.yaml'
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope='module')
+def reports(near_dp, tmp_path_factory):
+    """Run the campaign command with 1 and with 2 workers; return both report directories."""
+    out = {}
+    for workers in (1, 2):
+        out[workers] = tmp_path_factory.mktemp(f'campaign{workers}')
+        assert main(['campaign', '--scenario', str(near_dp), '--runs', '5', '--seed', '3',
+                     '--disturbances', 'none,case2', '--uncertainty', '0.2', '--workers',
+                     str(workers), '--chunk', '2', '--out', str(out[workers]), '--quiet']
+                    + FAST) == 0
+    return out
+
+
+def test_batch_run_equals_the_single_simulate_run(near_dp, tmp_path):
+    scenario = load_scenario(near_dp).with_overrides(
+        duration=12.0, control_period=0.01, uncertainty=0.2, disturbance='case2')
+    config = CampaignConfig(scenarios=(load_scenario(near_dp),), cases=('case2',), runs=3,
+                            seed=3, duration=12.0, control_period=0.01)
+    result = run_campaign(config)
+    assert result.cases[0].seeds == (3, 4, 5)
+    for seed, batch in zip(result.cases[0].seeds, result.cases[0].metrics):
+        metrics_file = tmp_path / f'{seed}.json'
+        assert main(['simulate', '--scenario', str(near_dp), '--uncertainty', '0.2', '--seed',
+                     str(seed), '--disturbance', 'case2', '--json', str(metrics_file)]
+                    + FAST) == 0
+        _assert_metrics_equal(batch, json.loads(metrics_file.read_text()))
+    # The campaign's scenario is exactly the single run's (same timing and plant).
+    assert config.scenario_for(load_scenario(near_dp), DisturbanceCase.CASE2) == scenario
+
+
+def test_report_files_and_numbers(reports, near_dp):
+    out = reports[1]
+    cases = ('none', 'case2')
+    names = ['campaign.json', 'campaign.md', 'runs.csv']
+    names += [f'hist_near_dp_{c}.png' for c in cases]
+    for name in names:
+        assert (out / name).is_file() and (out / name).stat().st_size > 100, name
+    assert (out / 'hist_near_dp_none.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    data = json.loads((out / 'campaign.json').read_text())
+    assert data['settings']['seeds'] == [3, 7]
+    assert [(r['mission'], r['case']) for r in data['results']] == [('near_dp', c)
+                                                                    for c in cases]
+    base = load_scenario(near_dp)
+    markdown = (out / 'campaign.md').read_text()
+    for row in data['results']:
+        scenario = base.with_overrides(duration=12.0, control_period=0.01, uncertainty=0.2,
+                                       disturbance=row['case'])
+        metrics = simulate_scenario_seeds(scenario, [3, 4, 5, 6, 7]).metrics
+        reached = [m['reached'] for m in metrics]
+        assert row['runs'] == 5 and row['reached'] == sum(reached)
+        assert row['success_rate'] == pytest.approx(np.mean(reached), abs=1e-12)
+        assert row['wall_time_s'] > 0
+        for name in SUMMARY_METRICS:
+            values = np.array([math.inf if m[name] is None else m[name] for m in metrics])
+            for key, expected in (('median', np.median(values)), ('worst', values.max())):
+                got = row[name][key]
+                if math.isinf(expected):
+                    assert got is None, (name, key)
+                else:
+                    assert got == pytest.approx(expected, rel=1e-12, abs=1e-12), (name, key)
+        assert f'| near_dp | {row["case"]} | {100 * row["success_rate"]:.1f} % ' in markdown
+    # The study is not trivial: at 12 s some runs are in the ball, some are not.
+    rates = [row['success_rate'] for row in data['results']]
+    assert any(0 < r for r in rates)
+    lines = (out / 'runs.csv').read_text().splitlines()
+    assert lines[0].startswith('mission,case,seed,reached,time_to_ball')
+    assert len(lines) == 1 + 2 * 5
+
+
+def test_two_workers_give_the_same_results(reports):
+    one, two = (json.loads((reports[w] / 'campaign.json').read_text()) for w in (1, 2))
+    for row in one['results'] + two['results']:
+        row.pop('wall_time_s')
+    for data in (one, two):
+        data.pop('wall_time_s')
+        data['settings'].pop('workers')
+    assert one == two
+    assert (reports[1] / 'runs.csv').read_text() == (reports[2] / 'runs.csv').read_text()
+
+
+def test_missing_time_to_ball_is_never():
+    scenario = load_scenario('paper_waypoints')
+    config = CampaignConfig(scenarios=(scenario,), cases=('none',), runs=2, duration=2.0,
+                            control_period=0.01)
+    seen = []
+    result = run_campaign(config, progress=lambda done, total, label: seen.append(done))
+    summary = result.cases[0].summary
+    assert summary['success_rate'] == 0.0 and summary['never_in_ball'] == 2
+    assert summary['time_to_ball'] == {'median': math.inf, 'worst': math.inf}
+    assert seen == [0, 1]
+
+
+def test_summarize_and_progress(capsys):
+    metrics = [{'reached': r, 'time_to_ball': t, 'final_distance': d, 'tv_tau_u': 1.0,
+                'tv_tau_r': 2.0, 'control_energy': e}
+               for r, t, d, e in ((True, 3.0, 0.1, 5.0), (False, None, 2.0, 9.0),
+                                  (True, 5.0, 0.3, 1.0))]
+    summary = summarize(metrics)
+    assert summary['success_rate'] == pytest.approx(2 / 3)
+    assert summary['time_to_ball'] == {'median': 5.0, 'worst': math.inf}
+    assert summary['final_distance'] == {'median': 0.3, 'worst': 2.0}
+    assert summary['control_energy'] == {'median': 5.0, 'worst': 9.0}
+    bar = ProgressBar()
+    bar(0, 4, '')
+    bar(2, 4, 'paper_dp none')
+    err = capsys.readouterr().err
+    assert '2/4 chunks' in err and 'paper_dp none' in err
+
+
+@pytest.mark.parametrize('argv, expected', [
+    (['--runs', '0'], 'runs must be an integer >= 1'),
+    (['--workers', '0'], 'workers must be an integer >= 1'),
+    (['--uncertainty', '1.5'], 'uncertainty.fraction must be in [0, 1)'),
+    (['--control-period', '-1'], 'control_period must be > 0'),
+    (['--control-period', '0'], 'control_period must be > 0'),
+    (['--scenario', 'no_such_scenario'], 'not found'),
+    (['--current', '-1', '0'], 'current magnitude must be finite and >= 0'),
+])
+def test_campaign_option_errors_are_one_line(argv, expected, capsys, tmp_path):
+    assert main(['campaign', '--out', str(tmp_path / 'c'), '--quiet'] + argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('error: ') and err.count('\n') == 1 and expected in err, err
+    assert not Path(tmp_path / 'c').exists()
+
+
+def test_unknown_disturbance_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(['campaign', '--disturbances', 'none,case9'])
+    assert exit_info.value.code == 2
+    assert 'case9' in capsys.readouterr().err
+
+
+def test_config_validation():
+    with pytest.raises(CampaignError):
+        CampaignConfig(scenarios=(), runs=1)
