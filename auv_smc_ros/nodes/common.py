@@ -6,6 +6,8 @@ import sys
 from typing import Callable, List, Optional
 
 import rclpy
+from rclpy.exceptions import (InvalidParameterTypeException,
+                              InvalidParameterValueException)
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
@@ -43,7 +45,7 @@ def run_node(name: str, description: str, make_node: Callable[[], Node],
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as err:
+    except (ValueError, InvalidParameterTypeException, InvalidParameterValueException) as err:
         # Invalid parameters at start-up: one clear line, no traceback.
         print(f'{name}: error: {err}', file=sys.stderr)
         return 2
