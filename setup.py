@@ -35,6 +35,7 @@ setup(
             'controller = auv_smc_ros.nodes.controller:main',
             'supervisor = auv_smc_ros.nodes.supervisor:main',
             'recorder = auv_smc_ros.bag.recorder_node:main',
+            'player = auv_smc_ros.bag.player_node:main',
         ],
     },
 )

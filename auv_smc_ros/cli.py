@@ -7,6 +7,8 @@ simulate   closed-loop offline run of a scenario (pure core, no ROS)
 demo       the main job of ``make demo``
 plot       the paper's figures of a run (bag or trajectory CSV)
 campaign   Monte Carlo robustness study on the vectorised batch
+replay     replay an MCAP bag on ROS 2 topics (as ros2 bag play)
+rerun      re-run the controller on a bag and compare with the recorded commands
 
 """
 
@@ -18,6 +20,8 @@ from typing import List, Optional
 
 from auv_smc_ros.analysis.campaign import add_campaign_command
 from auv_smc_ros.analysis.plots import add_plot_command
+from auv_smc_ros.bag.player_node import add_replay_command
+from auv_smc_ros.bag.rerun import add_rerun_command
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.metrics import trajectory_metrics
 from auv_smc_ros.core.scenario import load_scenario, Scenario
@@ -155,6 +159,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=cmd_demo)
     add_plot_command(sub)
     add_campaign_command(sub)
+    add_replay_command(sub)
+    add_rerun_command(sub)
     return parser
 
 

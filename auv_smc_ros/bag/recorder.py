@@ -207,7 +207,9 @@ class Recorder:
         clock = self._node.get_clock()
         writer = self.writer
 
-        def callback(data: bytes, info=None) -> None:
+        # No default for info: rclpy passes the message info only to callbacks that cannot
+        # be called with the message alone (Subscription.callback inspects the signature).
+        def callback(data: bytes, info) -> None:
             log_time = clock.now().nanoseconds
             source = info.get('source_timestamp', 0) if isinstance(info, dict) else 0
             if writer.closed:
@@ -220,4 +222,4 @@ class Recorder:
 
         if self._message_info:
             return callback
-        return lambda data: callback(data)
+        return lambda data: callback(data, None)

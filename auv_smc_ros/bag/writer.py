@@ -270,6 +270,45 @@ class McapBagWriter:
             if self.flush_period_s == 0.0:
                 self._flush_locked()
 
+    def add_metadata(self, name: str, data: Dict[str, str]) -> None:
+        """
+        Write an MCAP Metadata record (a named string-to-string map) now.
+
+        Written at once (after ending the open chunk), so a killed recorder's file keeps it;
+        readers find it in the summary's metadata index
+        (:attr:`auv_smc_ros.bag.reader.BagInfo.metadata`). rosbag2 ignores records of other
+        names than its own.
+
+        Parameters
+        ----------
+        name : str
+            The record name, for example ``'auv_smc_ros'``; ``'rosbag2'`` is reserved (written
+            at :meth:`close`).
+        data : dict of str to str
+            The key-value pairs.
+
+        Raises
+        ------
+        BagError
+            If the name is empty or reserved, a key or value is not a string, or the writer is
+            closed.
+
+        """
+        if not isinstance(name, str) or not name or name == 'rosbag2':
+            raise BagError(f'invalid metadata record name {name!r} (non-empty, not rosbag2)')
+        items = dict(data)
+        for key, value in items.items():
+            if not isinstance(key, str) or not isinstance(value, str):
+                raise BagError(f'metadata {name!r}: keys and values must be strings, got '
+                               f'{key!r}: {type(value).__name__}')
+        with self._lock:
+            self._check_open()
+            try:
+                self._writer.add_metadata(name, items)
+                self._stream.flush()
+            except OSError as error:
+                raise BagWriteError(f'cannot write bag {str(self.path)!r}: {error}') from None
+
     def flush(self) -> None:
         """End the open chunk and flush everything written so far to the operating system."""
         with self._lock:

@@ -1,0 +1,475 @@
+"""
+Re-run the controller on a recorded bag and compare its commands with the recorded ones.
+
+``python -m auv_smc_ros rerun BAG``: the recorded ``odom`` and ``plan`` go through a fresh
+controller built from the current code and parameters, offline (no DDS, no ``rclpy.init``;
+the messages are deserialized with ``rclpy.serialization``), and each recorded ``wrench_cmd``
+is compared with what :func:`auv_smc_ros.core.smc.control_for_plan` gives now.
+
+Matching rules (ARCHITECTURE.md, "Time"):
+
+* a ``wrench_cmd`` answers the ``odom`` with the same ``header.stamp``;
+* the plan in effect is the latest ``plan`` (nav_msgs/Path, remaining way-points, current
+  first) whose ``header.stamp`` is not later than that stamp (the supervisor stamps a plan with
+  the odometry stamp that triggered it, and publishes it only when it changes); no plan yet or
+  an empty plan means hold (zero wrench);
+* topics are matched by their last name component (``/auv/odom`` is an ``odom``); with several
+  namespaces, ``--namespace`` chooses.
+
+The controller configuration comes from, in this order: ``--scenario`` (its controller and
+``mission.final_radius``), ``--params-file`` (the controller node's ROS parameter file), or the
+bag's MCAP metadata record ``auv_smc_ros`` whose key ``scenario_yaml`` holds the scenario
+(:func:`scenario_metadata`, written by the harness). ``--dp-radius`` overrides the final
+radius.
+
+Exit status: 0 every command within ``--tolerance``, 1 some above, 2 the bag or the options
+cannot be used (one line on stderr).
+"""
+
+import argparse
+from dataclasses import dataclass, field
+import math
+from pathlib import Path
+import sys
+from typing import Any, Dict, List, Mapping, Optional, Tuple
+
+__all__ = [
+    'METADATA_NAME', 'SCENARIO_KEY', 'RerunError', 'RerunResult', 'ControllerSource',
+    'scenario_metadata', 'write_scenario_metadata', 'read_bag_metadata', 'find_topics',
+    'load_params_file', 'controller_source', 'rerun', 'format_result', 'add_rerun_command']
+
+#: Name of the MCAP metadata record that describes the run.
+METADATA_NAME = 'auv_smc_ros'
+#: Key of that record holding the scenario YAML (:func:`scenario_metadata`).
+SCENARIO_KEY = 'scenario_yaml'
+#: The recorded topics, by last name component.
+ODOM, PLAN, WRENCH = 'odom', 'plan', 'wrench_cmd'
+#: The sections of the controller's parameters (what :func:`load_params_file` keeps).
+CONTROLLER_SECTIONS = ('dp', 'waypoint', 'bounds', 'lemma1', 'vehicle', 'fbar_form')
+
+
+class RerunError(ValueError):
+    """The bag or the options cannot be used for a re-run (exit status 2)."""
+
+
+@dataclass(frozen=True)
+class ControllerSource:
+    """A controller configuration, its final radius and where both came from."""
+
+    config: Any
+    final_radius: float
+    origin: str
+
+
+@dataclass
+class RerunResult:
+    """
+    Outcome of a re-run.
+
+    ``max_diff`` is ``[tau_u, tau_r]`` (largest absolute difference, N and N m), ``worst`` the
+    index (in the bag's ``wrench_cmd`` order) and stamp [ns] of the largest difference per
+    channel.
+    """
+
+    compared: int
+    max_diff: Tuple[float, float]
+    worst: Tuple[Tuple[int, int], Tuple[int, int]]
+    tolerance: float
+    namespace: str
+    origin: str
+    unmatched: int = 0
+    commands: int = 0
+    plans: int = 0
+    notes: List[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """Tell whether every difference is within the tolerance."""
+        return all(d <= self.tolerance for d in self.max_diff)
+
+
+# -- metadata ----------------------------------------------------------------------------------
+def scenario_metadata(scenario) -> Dict[str, str]:
+    """
+    Return the ``auv_smc_ros`` metadata record of a run: ``{'scenario_yaml': ...}``.
+
+    Parameters
+    ----------
+    scenario : auv_smc_ros.core.scenario.Scenario
+        The scenario the run used.
+
+    Returns
+    -------
+    dict of str to str
+        ``scenario_yaml``: the YAML of ``scenario_to_mapping(scenario)``, which
+        ``parse_scenario`` turns back into the same scenario.
+
+    """
+    import yaml
+
+    from auv_smc_ros.core.scenario import scenario_to_mapping
+    return {SCENARIO_KEY: yaml.safe_dump(scenario_to_mapping(scenario), sort_keys=False)}
+
+
+def write_scenario_metadata(writer, scenario) -> None:
+    """
+    Write the ``auv_smc_ros`` metadata record of ``scenario`` into an open bag.
+
+    Parameters
+    ----------
+    writer : auv_smc_ros.bag.writer.McapBagWriter
+        The bag being written (the recorder's ``writer``).
+    scenario : auv_smc_ros.core.scenario.Scenario
+        The scenario of the run.
+
+    """
+    writer.add_metadata(METADATA_NAME, scenario_metadata(scenario))
+
+
+def read_bag_metadata(source) -> Dict[str, Dict[str, str]]:
+    """Return the metadata records of an opened bag (:func:`auv_smc_ros.bag.player.open_bag`)."""
+    return dict(source.metadata)
+
+
+# -- configuration -----------------------------------------------------------------------------
+def _matches_node(key: str, node_name: str) -> bool:
+    key = str(key)
+    return key == '/**' or key.strip('/').split('/')[-1] == node_name
+
+
+def load_params_file(path, node_name: str = 'controller') -> Tuple[dict, Optional[float]]:
+    """
+    Read the controller's parameters from a ROS 2 parameter file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        YAML of the form ``controller: {ros__parameters: {...}}`` (or ``/**``, ``/ns/controller``)
+        with dotted (``dp.k: 1.0``) or nested (``dp: {k: 1.0}``) names; entries of every
+        matching node apply in file order.
+    node_name : str
+        The controller node's name.
+
+    Returns
+    -------
+    tuple
+        The dotted controller parameters (sections dp, waypoint, bounds, lemma1, vehicle and
+        fbar_form; other parameters such as ``use_sim_time`` are left out) and
+        ``final_radius`` (None when absent).
+
+    Raises
+    ------
+    RerunError
+        If the file cannot be read or holds no ``ros__parameters`` for the node.
+
+    """
+    import yaml
+
+    from auv_smc_ros.core.scenario import flatten
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding='utf-8'))
+    except OSError as error:
+        raise RerunError(f'cannot read parameter file {str(path)!r}: '
+                         f'{error.strerror or error}') from None
+    except yaml.YAMLError as error:
+        raise RerunError(f'{path}: not valid YAML: {error}'.replace('\n', ' ')) from None
+    if not isinstance(data, Mapping):
+        raise RerunError(f'{path}: not a ROS 2 parameter file (expected a mapping of nodes)')
+    params: Dict[str, Any] = {}
+    found = False
+    for key, value in data.items():
+        if not _matches_node(key, node_name):
+            continue
+        params_of_node = value.get('ros__parameters') if isinstance(value, Mapping) else 0
+        if not isinstance(params_of_node, (Mapping, type(None))):
+            raise RerunError(f'{path}: {key}: expected "ros__parameters:" with a mapping')
+        found = True
+        params.update(flatten(value.get('ros__parameters') or {}))
+    if not found:
+        raise RerunError(f'{path}: no "{node_name}:" or "/**:" with ros__parameters')
+    final_radius = params.pop('final_radius', None)
+    if final_radius is not None:
+        if isinstance(final_radius, bool) or not isinstance(final_radius, (int, float)):
+            raise RerunError(f'{path}: final_radius must be a number, got {final_radius!r}')
+        final_radius = float(final_radius)
+    kept = {k: v for k, v in params.items() if k.split('.')[0] in CONTROLLER_SECTIONS}
+    return kept, final_radius
+
+
+def controller_source(*, scenario: Optional[str] = None, params_file=None,
+                      metadata: Optional[Mapping[str, Mapping[str, str]]] = None,
+                      dp_radius: Optional[float] = None, bag_name: str = 'bag',
+                      node_name: str = 'controller') -> ControllerSource:
+    """
+    Choose the controller configuration of a re-run (see the module notes for the order).
+
+    Raises
+    ------
+    RerunError
+        If no source is available, or the final radius is unknown or not > 0.
+    auv_smc_ros.core.errors.ConfigError
+        If a scenario or the parameters are not valid.
+
+    """
+    import yaml
+
+    from auv_smc_ros.core.scenario import (
+        controller_from_parameters, load_scenario, parse_scenario)
+    recorded = None
+    record = (metadata or {}).get(METADATA_NAME, {})
+    if SCENARIO_KEY in record:
+        source = f'{bag_name}: metadata {METADATA_NAME}.{SCENARIO_KEY}'
+        try:
+            mapping = yaml.safe_load(record[SCENARIO_KEY])
+        except yaml.YAMLError as error:
+            raise RerunError(f'{source}: not valid YAML: {error}'.replace('\n', ' ')) from None
+        recorded = parse_scenario(mapping, source=source)
+    if scenario is not None:
+        chosen = load_scenario(scenario)
+        config, radius, origin = chosen.controller, chosen.mission.final_radius, \
+            f'scenario {scenario}'
+    elif params_file is not None:
+        params, radius = load_params_file(params_file, node_name)
+        config = controller_from_parameters(params, source=str(params_file))
+        origin = f'parameter file {params_file}'
+        if radius is None and recorded is not None:
+            radius = recorded.mission.final_radius
+    elif recorded is not None:
+        config, radius = recorded.controller, recorded.mission.final_radius
+        origin = f"the bag's scenario {recorded.name!r}"
+    else:
+        raise RerunError(f'{bag_name}: no controller configuration: the bag has no '
+                         f'{METADATA_NAME!r} metadata record; pass --scenario or --params-file')
+    if dp_radius is not None:
+        radius = dp_radius
+    if radius is None:
+        raise RerunError(f'final radius unknown: {origin} has no final_radius; pass --dp-radius')
+    if not (math.isfinite(radius) and radius > 0):
+        raise RerunError(f'final radius must be a finite number > 0, got {radius!r}')
+    return ControllerSource(config, float(radius), origin)
+
+
+# -- topics ------------------------------------------------------------------------------------
+def _split(name: str) -> Tuple[str, str]:
+    namespace, _, last = name.rpartition('/')
+    return namespace or '/', last
+
+
+def find_topics(names, namespace: Optional[str] = None) -> Tuple[str, Dict[str, str]]:
+    """
+    Find the ``odom``, ``plan`` and ``wrench_cmd`` topics of one namespace.
+
+    Parameters
+    ----------
+    names : iterable of str
+        The bag's topic names.
+    namespace : str, optional
+        ``'/auv'``; needed when several namespaces have a ``wrench_cmd``.
+
+    Returns
+    -------
+    tuple
+        The namespace and ``{'odom': name, 'plan': name, 'wrench_cmd': name}`` (a missing
+        ``plan`` is left out).
+
+    Raises
+    ------
+    RerunError
+        If there is no (or, without ``namespace``, more than one) ``wrench_cmd``, or no
+        ``odom`` next to it.
+
+    """
+    by_namespace: Dict[str, Dict[str, str]] = {}
+    for name in names:
+        ns, last = _split(name)
+        if last in (ODOM, PLAN, WRENCH):
+            by_namespace.setdefault(ns, {})[last] = name
+    if namespace is not None:
+        wanted = '/' + namespace.strip('/') if namespace.strip('/') else '/'
+        if wanted not in by_namespace or WRENCH not in by_namespace[wanted]:
+            raise RerunError(f'no {wanted.rstrip("/")}/{WRENCH} topic in the bag (it has '
+                             f'{sorted(n for t in by_namespace.values() for n in t.values())})')
+        candidates = [wanted]
+    else:
+        candidates = sorted(ns for ns, topics in by_namespace.items() if WRENCH in topics)
+        if not candidates:
+            raise RerunError(f'no {WRENCH} topic in the bag: nothing to compare with')
+        if len(candidates) > 1:
+            raise RerunError(f'{WRENCH} in several namespaces {candidates}; choose one with '
+                             '--namespace')
+    chosen = candidates[0]
+    topics = by_namespace[chosen]
+    if ODOM not in topics:
+        raise RerunError(f'no {ODOM} topic next to {topics[WRENCH]}: nothing to re-run')
+    return chosen, topics
+
+
+# -- the re-run --------------------------------------------------------------------------------
+def rerun(path, controller: Optional[ControllerSource] = None, *, namespace: Optional[str] = None,
+          tolerance: float = 1e-9, **source_options) -> RerunResult:
+    """
+    Re-run the controller on a bag.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        An ``.mcap`` file or a bag directory.
+    controller : ControllerSource, optional
+        The configuration; default: :func:`controller_source` with ``source_options``
+        (``scenario``, ``params_file``, ``dp_radius``) and the bag's metadata.
+    namespace : str, optional
+        See :func:`find_topics`.
+    tolerance : float
+        Largest accepted absolute difference per channel (N, N m).
+
+    Returns
+    -------
+    RerunResult
+
+    Raises
+    ------
+    RerunError
+        If the bag has no usable topics or no command answers a recorded odometry.
+    auv_smc_ros.bag.errors.BagError
+        If the bag cannot be read.
+
+    """
+    import bisect
+
+    from auv_smc_ros.bag.player import open_bag
+    from auv_smc_ros.bag.reader import deserialize
+    from auv_smc_ros.core.smc import control_for_plan
+    from auv_smc_ros.nodes.conversions import (
+        odometry_to_state, path_to_points, time_to_ns, wrench_to_tau)
+    import numpy as np
+
+    source = open_bag(path)
+    chosen, topics = find_topics(source.topics, namespace)
+    if controller is None:
+        controller = controller_source(metadata=source.metadata, bag_name=str(path),
+                                       **source_options)
+    odom: Dict[int, np.ndarray] = {}
+    plan_stamps: List[int] = []
+    plans: List[np.ndarray] = []
+    commands: List[Tuple[int, np.ndarray]] = []
+    notes = []
+    duplicates = 0
+    for message in source.messages(topics.values()):
+        kind = _split(message.topic)[1]
+        msg = deserialize(message.data, message.type_name)
+        stamp = time_to_ns(msg.header.stamp)
+        if kind == ODOM:
+            duplicates += stamp in odom
+            odom[stamp] = odometry_to_state(msg)
+        elif kind == PLAN:
+            # Keep plans sorted by stamp; among equal stamps the later message wins.
+            index = bisect.bisect_right(plan_stamps, stamp)
+            plan_stamps.insert(index, stamp)
+            plans.insert(index, path_to_points(msg))
+        else:
+            commands.append((stamp, wrench_to_tau(msg)))
+    if not commands:
+        raise RerunError(f'{path}: {topics[WRENCH]} has no message: nothing to compare with')
+    if duplicates:
+        notes.append(f'{duplicates} odometry stamp(s) recorded more than once (the last used)')
+    if source.damaged:
+        notes.append('truncated bag: compared the readable part')
+    empty = np.zeros((0, 2))
+    max_diff = [0.0, 0.0]
+    worst = [(-1, 0), (-1, 0)]
+    compared = unmatched = 0
+    for index, (stamp, recorded) in enumerate(commands):
+        state = odom.get(stamp)
+        if state is None:
+            unmatched += 1
+            continue
+        k = bisect.bisect_right(plan_stamps, stamp) - 1
+        plan = plans[k] if k >= 0 else empty
+        out = control_for_plan(state, plan, controller.final_radius, controller.config)
+        compared += 1
+        for channel, value in enumerate((out.tau_u, out.tau_r)):
+            diff = abs(float(value) - float(recorded[channel]))
+            if not math.isfinite(diff):
+                diff = math.inf
+            if diff > max_diff[channel] or worst[channel][0] < 0:
+                max_diff[channel] = diff
+                worst[channel] = (index, stamp)
+    if compared == 0:
+        raise RerunError(f'{path}: none of the {len(commands)} {WRENCH} stamps equals an '
+                         f'{topics[ODOM]} stamp: nothing to compare')
+    return RerunResult(compared=compared, max_diff=(max_diff[0], max_diff[1]),
+                       worst=(worst[0], worst[1]), tolerance=float(tolerance),
+                       namespace=chosen, origin=controller.origin, unmatched=unmatched,
+                       commands=len(commands), plans=len(plans), notes=notes)
+
+
+def format_result(result: RerunResult, path) -> str:
+    """Format a re-run's report (a few lines)."""
+    def stamp(ns: int) -> str:
+        return f'{ns // 10 ** 9}.{ns % 10 ** 9:09d} s'
+
+    lines = [f'rerun {path}: {result.compared} command(s) compared '
+             f'(namespace {result.namespace}, {result.plans} plan(s), controller from '
+             f'{result.origin})']
+    for channel, (name, unit) in enumerate((('tau_u', 'N'), ('tau_r', 'N m'))):
+        index, ns = result.worst[channel]
+        lines.append(f'  max |diff {name}| = {result.max_diff[channel]:.3e} {unit}'
+                     f'  (command #{index}, stamp {stamp(ns)})')
+    if result.unmatched:
+        lines.append(f'  {result.unmatched} of {result.commands} command(s) answer no recorded '
+                     'odometry (not compared)')
+    lines.extend(f'  note: {note}' for note in result.notes)
+    verdict = 'OK' if result.ok else 'DIFFERENT'
+    lines.append(f'{verdict}: tolerance {result.tolerance:g}')
+    return '\n'.join(lines)
+
+
+# -- command line ------------------------------------------------------------------------------
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``rerun`` options to ``parser``."""
+    parser.add_argument('bag', metavar='BAG', help='an .mcap file or a rosbag2 bag directory')
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument('--scenario', metavar='NAME_OR_PATH',
+                        help='take the controller and final radius from this scenario')
+    source.add_argument('--params-file', type=Path, metavar='FILE',
+                        help='take the controller from this ROS 2 parameter file '
+                             '(controller: or /**: ros__parameters:)')
+    parser.add_argument('--dp-radius', type=float, metavar='M',
+                        help='final radius of the DP law [m] (overrides the source)')
+    parser.add_argument('--namespace', metavar='NS',
+                        help='namespace of odom, plan and wrench_cmd when the bag has several')
+    parser.add_argument('--tolerance', type=float, default=1e-9, metavar='ABS',
+                        help='largest accepted absolute difference per channel '
+                             '(default 1e-9 N, N m)')
+
+
+def cmd_rerun(args: argparse.Namespace) -> int:
+    """Run the ``rerun`` command; return 0 (same), 1 (different) or 2 (unusable)."""
+    from auv_smc_ros.bag.errors import BagError
+    from auv_smc_ros.core.errors import ConfigError
+    if not (math.isfinite(args.tolerance) and args.tolerance >= 0):
+        print(f'error: --tolerance must be a finite number >= 0, got {args.tolerance!r}',
+              file=sys.stderr)
+        return 2
+    try:
+        result = rerun(args.bag, namespace=args.namespace, tolerance=args.tolerance,
+                       scenario=args.scenario, params_file=args.params_file,
+                       dp_radius=args.dp_radius)
+    except (RerunError, BagError, ConfigError) as error:
+        print(f'error: {str(error).strip().splitlines()[0]}', file=sys.stderr)
+        return 2
+    print(format_result(result, args.bag))
+    return 0 if result.ok else 1
+
+
+def add_rerun_command(subparsers) -> argparse.ArgumentParser:
+    """Register ``rerun`` on the ``python -m auv_smc_ros`` sub-command parsers."""
+    parser = subparsers.add_parser(
+        'rerun', help='re-run the controller on a recorded bag and compare the commands',
+        description='Feed the recorded odom and plan through the current controller and '
+                    'compare its commands with the recorded wrench_cmd. Exit status 0: all '
+                    'within the tolerance, 1: some are not, 2: the bag or options are unusable.')
+    add_arguments(parser)
+    parser.set_defaults(func=cmd_rerun)
+    return parser
