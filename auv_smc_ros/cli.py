@@ -4,6 +4,7 @@ Command line: ``python -m auv_smc_ros <command> [options]``.
 Commands
 --------
 simulate   closed-loop offline run of a scenario (pure core, no ROS)
+mission    the same scenario through the ROS 2 nodes in one process (harness), with a bag
 demo       the main job of ``make demo``
 plot       the paper's figures of a run (bag or trajectory CSV)
 campaign   Monte Carlo robustness study on the vectorised batch
@@ -69,6 +70,8 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     if args.duration is not None:
         changes['duration'] = args.duration
     if args.control_period is not None:
+        if not args.control_period > 0:
+            raise CliError(f'--control-period must be > 0, got {args.control_period!r}')
         changes['control_period'] = args.control_period
         changes['integration_step'] = min(scenario.integration_step, args.control_period)
         if (args.control_period / changes['integration_step']) % 1 > 1e-9:
@@ -128,18 +131,70 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_mission(scenario: Scenario, args: argparse.Namespace, bag: Optional[Path]):
+    """Run ``scenario`` through the ROS nodes with the harness; return its result."""
+    from auv_smc_ros.bag.errors import BagError
+    from auv_smc_ros.harness import Harness, HarnessError
+    if bag is not None:
+        bag.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        with Harness(scenario, mode=args.mode, namespace=args.namespace,
+                     bag=None if bag is None else str(bag), executor=args.executor,
+                     stop_when_complete=not args.full_duration, overwrite=args.overwrite,
+                     private_clock=args.private_clock,
+                     real_time_factor=args.real_time_factor) as harness:
+            return harness.run()
+    except (BagError, HarnessError) as err:
+        raise CliError(str(err)) from None
+
+
+def mission_summary(result) -> str:
+    """Format the harness figures that the offline summary does not have."""
+    metrics = result.metrics
+    lines = [f'  {result.steps} control steps in {result.wall_time_s:.2f} s wall '
+             f'({result.steps_per_second:.0f} steps/s, {metrics["mode"]}, '
+             f'{metrics["executor"]} executor)']
+    if 'latency_median_ms' in metrics:
+        lines.append(f'  command latency median {metrics["latency_median_ms"]:.3f} ms, p99 '
+                     f'{metrics["latency_p99_ms"]:.3f} ms, max {metrics["latency_max_ms"]:.3f} '
+                     f'ms; missed periods {metrics["missed_periods"]}')
+    if result.bag:
+        counts = ', '.join(f'{k} {v}' for k, v in sorted(result.counts.items()))
+        lines.append(f'  bag {result.bag}: {counts}')
+    return '\n'.join(lines)
+
+
+def cmd_mission(args: argparse.Namespace) -> int:
+    """Run a scenario through the simulator, supervisor and controller nodes."""
+    scenario = scenario_from_args(args)
+    result = run_mission(scenario, args, args.bag)
+    print(format_summary(scenario.name, result.metrics))
+    print(mission_summary(result))
+    if args.json is not None:
+        write_json(args.json, result.metrics)
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
-    """Offline reproduction of the paper's DP and way-point runs, with a summary."""
+    """Run the paper's way-point mission through the ROS nodes: bag, metrics, plots."""
+    import time
+    started = time.perf_counter()
     out = Path(args.out)
-    for name in ('paper_dp', 'paper_waypoints'):
-        scenario = load_scenario(name)
-        trajectory = scenario.run()
-        metrics = trajectory_metrics(trajectory)
-        metrics['scenario'] = name
-        print(format_summary(name, metrics))
-        write_json(out / f'{name}.json', metrics)
-        trajectory.to_csv(out / f'{name}.csv')
-    print(f'wrote metrics and trajectories to {out}/')
+    scenario = load_scenario(args.scenario)
+    bag = out / 'paper_waypoints.mcap'
+    mission_args = argparse.Namespace(mode='lockstep', namespace='', executor='events',
+                                      full_duration=False, overwrite=True, private_clock=False,
+                                      real_time_factor=1.0)
+    result = run_mission(scenario, mission_args, bag)
+    print(format_summary(f'{scenario.name} (ROS nodes, lockstep)', result.metrics))
+    print(mission_summary(result))
+    write_json(out / 'paper_waypoints.json', result.metrics)
+    from auv_smc_ros.analysis.plots import plot_run
+    from auv_smc_ros.analysis.rundata import load_run
+    plots = plot_run(load_run(bag, final_radius=scenario.mission.final_radius,
+                              acceptance_radius=scenario.mission.acceptance_radius), out)
+    print('  plots: ' + ', '.join(str(f) for f in plots.files))
+    print(f'demo done in {time.perf_counter() - started:.1f} s; outputs in {out}/')
     return 0
 
 
@@ -154,8 +209,30 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument('--trajectory', type=Path, metavar='FILE.csv',
                      help='write time, x, y, psi, u, v, r, tau_u, tau_r, e, beta, sigma as CSV')
     sim.set_defaults(func=cmd_simulate)
-    demo = sub.add_parser('demo', help='the main job of make demo')
+    mission = sub.add_parser('mission', help='run a scenario through the ROS 2 nodes '
+                             '(simulator, supervisor, controller) in one process')
+    add_scenario_arguments(mission)
+    mission.add_argument('--bag', type=Path, metavar='FILE.mcap',
+                         help='record the topics into an MCAP file (rosbag2 ros2 profile)')
+    mission.add_argument('--overwrite', action='store_true', help='replace an existing bag')
+    mission.add_argument('--mode', choices=['lockstep', 'realtime'], default='lockstep',
+                         help='lockstep: deterministic, as fast as possible (default); '
+                              'realtime: the simulator steps on a timer')
+    mission.add_argument('--namespace', default='', metavar='NS',
+                         help='ROS namespace of the vehicle (e.g. /auv1)')
+    mission.add_argument('--executor', choices=['events', 'single'], default='events',
+                         help='rclpy executor: events (EventsExecutor, default) or single')
+    mission.add_argument('--real-time-factor', type=float, default=1.0, metavar='F',
+                         help='realtime mode: simulated seconds per wall second')
+    mission.add_argument('--private-clock', action='store_true',
+                         help='remap /clock into the namespace (several vehicles, one domain)')
+    mission.add_argument('--full-duration', action='store_true',
+                         help='run the whole duration even once the vehicle has settled')
+    mission.set_defaults(func=cmd_mission)
+    demo = sub.add_parser('demo', help='the main job of make demo: the way-point mission '
+                          'through the ROS nodes, with a bag, metrics and plots')
     demo.add_argument('--out', default='runs', help='output directory (default runs/)')
+    demo.add_argument('--scenario', default='ros_waypoints', help=argparse.SUPPRESS)
     demo.set_defaults(func=cmd_demo)
     add_plot_command(sub)
     add_campaign_command(sub)

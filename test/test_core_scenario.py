@@ -108,7 +108,8 @@ def test_simulate_command_writes_json_and_csv(tmp_path, capsys):
 @pytest.mark.parametrize('argv, expected', [
     (['simulate', '--scenario', 'nope'], 'not found'),
     (['simulate', '--scenario', 'paper_dp', '--uncertainty', '3'], 'uncertainty'),
-    (['simulate', '--scenario', 'paper_dp', '--control-period', '-1'], 'control_period'),
+    (['simulate', '--scenario', 'paper_dp', '--control-period', '-1'], 'control-period'),
+    (['simulate', '--scenario', 'paper_dp', '--control-period', '0'], 'control-period'),
 ])
 def test_simulate_command_user_errors_are_one_line(argv, expected, capsys):
     assert main(argv) == 2
