@@ -1,0 +1,59 @@
+"""The mission command end to end: nodes, bag, metrics JSON; the bag re-runs and plots."""
+
+import json
+
+from auv_smc_ros.cli import main
+import pytest
+
+
+@pytest.fixture(scope='module')
+def mission_bag(tmp_path_factory):
+    out = tmp_path_factory.mktemp('mission')
+    bag, metrics = out / 'wp.mcap', out / 'wp.json'
+    code = main(['mission', '--scenario', 'ros_waypoints', '--duration', '25',
+                 '--disturbance', 'case1', '--uncertainty', '0.2', '--seed', '2',
+                 '--bag', str(bag), '--json', str(metrics)])
+    assert code == 0
+    return out, bag, json.loads(metrics.read_text())
+
+
+def test_mission_writes_bag_and_metrics(mission_bag, capsys):
+    out, bag, metrics = mission_bag
+    assert bag.stat().st_size > 10000
+    assert metrics['samples'] == 2501 and metrics['mode'] == 'lockstep'
+    assert len(metrics['switch_times']) == 3 and 3.5 < metrics['switch_times'][0] < 4.6
+    assert metrics['steps_per_second'] > 0
+
+
+def test_existing_bag_is_not_overwritten_without_the_flag(mission_bag, capsys):
+    out, bag, _ = mission_bag
+    size = bag.stat().st_size
+    code = main(['mission', '--scenario', 'ros_dp', '--duration', '1', '--bag', str(bag)])
+    assert code == 2
+    assert 'exists' in capsys.readouterr().err
+    assert bag.stat().st_size == size
+
+
+def test_rerun_of_the_harness_bag_matches(mission_bag, capsys):
+    _, bag, metrics = mission_bag
+    assert main(['rerun', str(bag)]) == 0
+    out = capsys.readouterr().out
+    assert '2501' in out
+
+
+def test_rerun_detects_a_changed_controller(mission_bag, tmp_path, capsys):
+    import yaml
+    from auv_smc_ros.core.scenario import config_dir
+    _, bag, _ = mission_bag
+    data = yaml.safe_load((config_dir() / 'scenarios' / 'ros_waypoints.yaml').read_text())
+    data['controller']['waypoint']['W2'] = 0.3
+    changed = tmp_path / 'changed.yaml'
+    changed.write_text(yaml.safe_dump(data))
+    assert main(['rerun', str(bag), '--scenario', str(changed)]) == 1
+
+
+def test_plot_of_the_harness_bag(mission_bag, tmp_path):
+    _, bag, _ = mission_bag
+    assert main(['plot', str(bag), '--out', str(tmp_path)]) == 0
+    for name in ('path', 'velocities', 'controls', 'error_coordinates'):
+        assert (tmp_path / f'{name}.png').stat().st_size > 5000
