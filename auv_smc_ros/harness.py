@@ -162,6 +162,8 @@ class Harness:
     send_mission : bool
         Give the supervisor the scenario's way-points at start-up (otherwise it starts idle
         and waits for a goal by topic or service).
+    controller_overrides : dict, optional
+        Extra controller parameters (e.g. ``max_surge_force``), set after the scenario's.
 
     """
 
@@ -170,7 +172,8 @@ class Harness:
                  private_clock: bool = False, real_time_factor: float = 1.0,
                  domain_id: Optional[int] = None, record_topics=None,
                  start_timeout_s: float = 15.0, stall_timeout_s: float = 10.0,
-                 overwrite: bool = False, send_mission: bool = True) -> None:
+                 overwrite: bool = False, send_mission: bool = True,
+                 controller_overrides: Optional[Dict[str, object]] = None) -> None:
         self.scenario = scenario
         self.mode = Mode(mode.value if isinstance(mode, Mode) else mode)
         self.namespace = namespace
@@ -186,6 +189,8 @@ class Harness:
         self.stall_timeout_s = stall_timeout_s
         self.overwrite = overwrite
         self.send_mission = send_mission
+        self.controller_overrides = dict(controller_overrides or {})
+        self.node_params: Dict[str, Dict[str, object]] = {}
         self.context: Optional[Context] = None
         self.executor = None
         self.nodes: List[Node] = []
@@ -241,6 +246,7 @@ class Harness:
         controller_params = controller_to_parameters(scenario.controller)
         controller_params.update({'final_radius': scenario.mission.final_radius,
                                   'wait_for_plan': lockstep})
+        controller_params.update(self.controller_overrides)
         supervisor_params = {
             'waypoints': [float(v) for v in scenario.mission.waypoints.ravel()]
             if self.send_mission else [],
@@ -248,6 +254,8 @@ class Harness:
             'final_radius': scenario.mission.final_radius,
             'publish_every_update': lockstep,
         }
+        self.node_params = {'simulator': sim_params, 'supervisor': supervisor_params,
+                            'controller': controller_params}
         self.simulator = SimulatorNode(**self._node_kwargs(sim_params, sim_time=False))
         self.supervisor = SupervisorNode(**self._node_kwargs(supervisor_params))
         self.controller = ControllerNode(**self._node_kwargs(controller_params))
@@ -293,6 +301,38 @@ class Harness:
         if self.context is not None:
             self.context.try_shutdown()
             self.context = None
+
+    def restart(self, name: str, handover: bool = False) -> Node:
+        """
+        Replace the ``controller`` or ``supervisor`` node by a new one with the same parameters.
+
+        ``handover=False`` destroys the old node first (a crash and respawn);
+        ``handover=True`` starts the new one first and destroys the old one once the new one
+        has discovered the graph (a hot standby taking over: the old node's transient-local
+        publications are still on offer while the new one starts). Call between runs.
+        """
+        classes = {'controller': ControllerNode, 'supervisor': SupervisorNode}
+        if name not in classes:
+            raise HarnessError(f'restart: name must be one of {sorted(classes)}, got {name!r}')
+        old = getattr(self, name)
+
+        def destroy() -> None:
+            self.executor.remove_node(old)
+            self.nodes.remove(old)
+            old.destroy_node()
+        if not handover:
+            destroy()
+        new = classes[name](**self._node_kwargs(self.node_params[name]))
+        self.executor.add_node(new)
+        self.nodes.append(new)
+        setattr(self, name, new)
+        if handover:
+            ready = (lambda: new.plan_pub.get_subscription_count() > 0) \
+                if name == 'supervisor' else (lambda: new.wrench_pub.get_subscription_count() > 0)
+            self._spin_until(ready, self.start_timeout_s, f'the new {name} to discover peers')
+            self.spin_for(0.3)
+            destroy()
+        return new
 
     # -- running ---------------------------------------------------------------------------
     def _spin_until(self, condition, timeout_s: float, what: str) -> None:

@@ -4,17 +4,28 @@ Controller node: odometry and plan in, wrench commands out (Theorem 2).
 More than one pose in ``plan``: the way-point law (45)-(48) towards the first; exactly one: the
 DP law (17)-(18); none, or disabled: a zero wrench. Every command is stamped with the stamp of
 the odometry it answers. All control logic is in :mod:`auv_smc_ros.core.smc`.
+
+Faults (README, "Faults and bad input"): odometry that fails
+:func:`~auv_smc_ros.core.validation.validate_odometry` is counted, warned about (throttled,
+naming the field) and answered with the previous command held, so a lockstep simulator does
+not stall; the last good state stands. A plan that fails
+:func:`~auv_smc_ros.core.validation.validate_points` is refused and the last good plan kept.
+Every command goes through :func:`~auv_smc_ros.core.validation.command_for_plan`: finite (a
+non-finite law result becomes a zero wrench and an ERROR) and within the optional actuator
+limits.
 """
 
 import math
 from typing import Any, Dict, List, Optional
 
 from auv_smc_ros.core.scenario import controller_from_parameters, controller_to_parameters
-from auv_smc_ros.core.smc import control_for_plan, ControllerConfig, ControlMode
+from auv_smc_ros.core.smc import ControllerConfig, ControlMode
+from auv_smc_ros.core.validation import (ActuatorLimits, command_for_plan, OdometryGate,
+                                         validate_points)
 from auv_smc_ros.nodes import diagnostics, qos
-from auv_smc_ros.nodes.common import run_node
-from auv_smc_ros.nodes.conversions import (odometry_to_state, path_to_points, time_to_ns,
-                                           wrench_command)
+from auv_smc_ros.nodes.common import run_node, ThrottledLog
+from auv_smc_ros.nodes.conversions import (odometry_fields, odometry_to_state, path_to_points,
+                                           time_to_ns, wrench_command)
 from auv_smc_ros.nodes.params import ParameterSet, ParamSpec
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
@@ -72,6 +83,11 @@ def controller_specs(defaults: ControllerConfig = ControllerConfig()) -> List[Pa
                   'stamped with the same time has arrived (the harness sets it)'),
         ParamSpec('diagnostics_period', 1.0, 'period of /diagnostics [s, node clock]',
                   0.0, 3600.0),
+        ParamSpec('max_stamp_jump', 5.0, 'odometry stamped more than this ahead of the last '
+                  'accepted one is rejected [s]', 0.0, 1e9),
+        # No descriptor range: .inf (no limit) must stay settable.
+        ParamSpec('max_surge_force', 0.0, 'actuator limit on |tau_u| [N]; 0 or .inf: none'),
+        ParamSpec('max_yaw_torque', 0.0, 'actuator limit on |tau_r| [N m]; 0 or .inf: none'),
     ]
     return specs
 
@@ -87,7 +103,10 @@ class ControllerSettings:
         self.final_radius = _positive(values, 'final_radius')
         self.odom_timeout = _positive(values, 'odom_timeout')
         self.diagnostics_period = _positive(values, 'diagnostics_period')
+        self.max_stamp_jump = _positive(values, 'max_stamp_jump')
         self.wait_for_plan = bool(values['wait_for_plan'])
+        self.limits = ActuatorLimits(float(values['max_surge_force']),
+                                     float(values['max_yaw_torque']))
 
 
 def _positive(values: Dict[str, Any], name: str) -> float:
@@ -108,10 +127,20 @@ class ControllerNode(Node):
         self.plan_stamp_ns: Optional[int] = None
         self.pending_odom: Optional[Odometry] = None
         self.last_odom_time = None
+        self.gate = OdometryGate(self.settings.max_stamp_jump)
         self.last_output = None
+        self.last_tau = (0.0, 0.0)
         self.timed_out = False
         self.commands = 0
+        self.rejected_odometry = 0
+        self.rejected_plans = 0
+        self.nonfinite_commands = 0
+        self.clipped_surge = 0
+        self.clipped_yaw = 0
+        self.last_rejection: Optional[str] = None
+        self._rejections_reported = 0
         self._next_diagnostics_ns = 0
+        self._log = ThrottledLog(self.get_logger())
         self.wrench_pub = self.create_publisher(WrenchStamped, 'wrench_cmd', qos.STREAM)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
         self.create_subscription(Odometry, 'odom', self.on_odom, qos.STREAM)
@@ -127,7 +156,14 @@ class ControllerNode(Node):
 
     def on_plan(self, msg: Path) -> None:
         """Store the remaining way-points; answer a waiting odometry of the same stamp."""
-        self.plan = path_to_points(msg)
+        points = path_to_points(msg)
+        rejection = validate_points(points, 'plan', allow_empty=True)
+        if rejection is not None:
+            self.rejected_plans += 1
+            self._log.error('plan', f'plan refused ({rejection}); keeping the last good plan '
+                            f'({len(self.plan)} point(s))')
+            return
+        self.plan = points
         self.plan_stamp_ns = time_to_ns(msg.header.stamp)
         if self.pending_odom is not None and self.settings.wait_for_plan:
             if self.plan_stamp_ns >= time_to_ns(self.pending_odom.header.stamp):
@@ -136,60 +172,125 @@ class ControllerNode(Node):
 
     def on_odom(self, msg: Odometry) -> None:
         """Answer odometry with a command (in lockstep, once its plan has arrived)."""
+        stamp_ns = time_to_ns(msg.header.stamp)
+        fields, quaternion = odometry_fields(msg)
+        self.gate.max_stamp_jump_s = self.settings.max_stamp_jump
+        rejection = self.gate.check(fields, quaternion, stamp_ns)
+        if self.gate.resynchronised:
+            self.get_logger().warning(f'odometry stamps re-synchronised at {stamp_ns * 1e-9!r} s')
+        if rejection is not None:
+            self.reject(msg, rejection)
+            return
         self.last_odom_time = self.get_clock().now()
         if self.timed_out:
             self.timed_out = False
+            self._next_diagnostics_ns = 0   # report OK again at once
             self.get_logger().info('odometry is back: resuming')
         if self.settings.wait_for_plan and (
                 self.plan_stamp_ns is None
-                or self.plan_stamp_ns < time_to_ns(msg.header.stamp)):
+                or self.plan_stamp_ns < stamp_ns):
             self.pending_odom = msg
             return
         self.answer(msg)
 
+    def reject(self, msg: Odometry, rejection) -> None:
+        """
+        Count and warn about a rejected odometry sample; answer it with the command held.
+
+        The answer (the previous command, zero after a timeout or when disabled) carries the
+        sample's stamp, so a lockstep simulator waiting for it goes on; the law is not
+        evaluated and the last good state stands.
+        """
+        self.rejected_odometry += 1
+        self.last_rejection = str(rejection)
+        self._log.warning(f'odom:{rejection.field}',
+                          f'odometry rejected: {rejection}; holding the previous command')
+        tau_u, tau_r = self.last_tau if self.enabled and not self.timed_out else (0.0, 0.0)
+        self.wrench_pub.publish(wrench_command(tau_u, tau_r, msg.header.stamp,
+                                               msg.child_frame_id or 'base_link_fsd'))
+
     def answer(self, msg: Odometry) -> None:
         """Compute and publish the command for one odometry sample."""
         settings = self.settings
+        level, message = diagnostics.OK, None
         if self.enabled:
             state = odometry_to_state(msg)
-            out = control_for_plan(state, self.plan, settings.final_radius, settings.config)
-            tau_u, tau_r = float(out.tau_u), float(out.tau_r)
+            command = command_for_plan(state, self.plan, settings.final_radius,
+                                       settings.config, settings.limits)
+            out, tau_u, tau_r = command.output, command.tau_u, command.tau_r
+            self.clipped_surge += command.clipped_u
+            self.clipped_yaw += command.clipped_r
+            if command.nonfinite:
+                self.nonfinite_commands += 1
+                level, message = diagnostics.ERROR, 'non-finite command: zero wrench'
+                self._log.error('nonfinite', f'the control law gave a non-finite command '
+                                f'(tau_u {float(out.tau_u)!r}, tau_r {float(out.tau_r)!r}) for '
+                                f'state {state.tolist()}: publishing a zero wrench')
         else:
             out, tau_u, tau_r = None, 0.0, 0.0
         self.wrench_pub.publish(wrench_command(tau_u, tau_r, msg.header.stamp,
                                                msg.child_frame_id or 'base_link_fsd'))
         self.commands += 1
         self.last_output = out
+        self.last_tau = (tau_u, tau_r)
         stamp_ns = time_to_ns(msg.header.stamp)
-        if stamp_ns >= self._next_diagnostics_ns:
+        if stamp_ns >= self._next_diagnostics_ns or level != diagnostics.OK:
             self._next_diagnostics_ns = stamp_ns + int(settings.diagnostics_period * 1e9)
-            self.publish_diagnostics(msg.header.stamp)
+            self.publish_diagnostics(msg.header.stamp, level, message)
 
     def publish_diagnostics(self, stamp, level=diagnostics.OK, message=None) -> None:
-        """Report mode, e, beta, S1, S2 and the last command."""
+        """Report mode, e, beta, S1, S2, the last command and the fault counters."""
         out = self.last_output
         mode = ControlMode.HOLD if out is None else ControlMode(int(out.mode))
         if not self.enabled:
             message = message or 'disabled: zero wrench'
-        values = {'mode': mode.name, 'enabled': self.enabled, 'commands': self.commands}
+        if level == diagnostics.OK and self.rejected_odometry > self._rejections_reported:
+            level = diagnostics.WARN
+            message = message or f'odometry rejected: {self.last_rejection}'
+        self._rejections_reported = self.rejected_odometry
+        values = {'mode': mode.name, 'enabled': self.enabled, 'commands': self.commands,
+                  'rejected_odometry': self.rejected_odometry,
+                  'rejected_plans': self.rejected_plans,
+                  'nonfinite_commands': self.nonfinite_commands,
+                  'clipped_surge': self.clipped_surge, 'clipped_yaw': self.clipped_yaw,
+                  'clipping': bool(self.clipped_surge or self.clipped_yaw)}
         if out is not None:
             values.update(e=float(out.e), beta=float(out.beta), S1=float(out.s1),
-                          S2=float(out.s2), tau_u=float(out.tau_u), tau_r=float(out.tau_r))
+                          S2=float(out.s2), tau_u=float(self.last_tau[0]),
+                          tau_r=float(self.last_tau[1]))
         self.diag_pub.publish(diagnostics.status_array(
             stamp, self.get_fully_qualified_name(), level, message or mode.name, values))
 
     def check_timeout(self) -> None:
-        """Stop the vehicle when odometry has stopped for longer than ``odom_timeout``."""
-        if self.last_odom_time is None or self.timed_out:
+        """
+        Stop the vehicle when no odometry was accepted for longer than ``odom_timeout``.
+
+        Zero wrench once, ERROR on /diagnostics (repeated every ``diagnostics_period``); the
+        stamp baseline is cleared, so a restarted odometry source (stamps from 0) is accepted.
+        """
+        if self.last_odom_time is None:
             return
-        age = (self.get_clock().now() - self.last_odom_time).nanoseconds * 1e-9
+        now = self.get_clock().now()
+        age = (now - self.last_odom_time).nanoseconds * 1e-9
+        if self.timed_out:
+            if now.nanoseconds >= self._next_diagnostics_ns:
+                self._next_diagnostics_ns = now.nanoseconds + int(
+                    self.settings.diagnostics_period * 1e9)
+                self.publish_diagnostics(now.to_msg(), diagnostics.ERROR,
+                                         f'odometry timeout ({age:.2f} s)')
+            return
         if age > self.settings.odom_timeout:
             self.timed_out = True
-            now = self.get_clock().now().to_msg()
-            self.wrench_pub.publish(wrench_command(0.0, 0.0, now))
+            self.gate.reset()
+            self.last_tau = (0.0, 0.0)
+            self.pending_odom = None
+            self.wrench_pub.publish(wrench_command(0.0, 0.0, now.to_msg()))
             self.get_logger().error(f'no odometry for {age:.2f} s (odom_timeout '
                                     f'{self.settings.odom_timeout} s): zero wrench')
-            self.publish_diagnostics(now, diagnostics.ERROR, f'odometry timeout ({age:.2f} s)')
+            self._next_diagnostics_ns = now.nanoseconds + int(
+                self.settings.diagnostics_period * 1e9)
+            self.publish_diagnostics(now.to_msg(), diagnostics.ERROR,
+                                     f'odometry timeout ({age:.2f} s)')
 
     def on_enable(self, request: SetBool.Request, response: SetBool.Response):
         """Enable or disable the controller (disabled: zero wrench on every odometry)."""

@@ -13,7 +13,7 @@ Conventions (ARCHITECTURE.md, "The node graph"):
 """
 
 import math
-from typing import Sequence, Tuple
+from typing import Dict, Sequence, Tuple
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, WrenchStamped
@@ -71,6 +71,15 @@ def odometry_to_state(msg: Odometry) -> np.ndarray:
     p, q, t = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
     return np.array([p.x, p.y, quaternion_to_yaw(q.x, q.y, q.z, q.w),
                      t.linear.x, t.linear.y, t.angular.z])
+
+
+def odometry_fields(msg: Odometry) -> Tuple[Dict[str, float], Tuple[float, float, float, float]]:
+    """Return the numeric fields the nodes read (by message field name) and the quaternion."""
+    p, q, t = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
+    fields = {'pose.pose.position.x': p.x, 'pose.pose.position.y': p.y,
+              'twist.twist.linear.x': t.linear.x, 'twist.twist.linear.y': t.linear.y,
+              'twist.twist.angular.z': t.angular.z}
+    return fields, (q.x, q.y, q.z, q.w)
 
 
 def wrench_command(tau_u: float, tau_r: float, stamp: Time,

@@ -248,9 +248,17 @@ class SimulatorNode(Node):
         self.advance()
 
     def on_reset(self, request: Trigger.Request, response: Trigger.Response):
-        """Put the vehicle back to ``initial_state`` with zero command."""
-        self.state = self.settings.initial_state.copy()
+        """
+        Put the vehicle back to ``initial_state`` with zero command.
+
+        Sim time keeps running forward (the stamps stay monotonic for the other nodes); a run
+        that was finished because its mission was complete may step again (not one whose
+        ``duration`` is over).
+        """
+        settings = self.settings
+        self.state = settings.initial_state.copy()
         self.tau = np.zeros(2)
+        self.finished = bool(settings.duration and self.t >= settings.duration - 1e-12)
         response.success = True
         response.message = f'reset to {self.state.tolist()} at t = {self.t:.3f} s'
         self.get_logger().info(response.message)

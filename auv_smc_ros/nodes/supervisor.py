@@ -7,16 +7,29 @@ parameter (``ros2 param set``: the SetParameters service). A new goal replaces t
 progress. ``~/start`` restarts the mission of the ``waypoints`` parameter, ``~/cancel`` clears the
 plan (the controller then holds a zero wrench). The remaining way-points, current first, go out on
 ``plan`` (reliable, transient-local), stamped with the odometry stamp that produced them.
+
+Faults (README, "Faults and bad input"): a goal that is empty, non-finite, too long
+(:data:`~auv_smc_ros.core.waypoints.MAX_WAYPOINTS`) or in another frame is refused with a
+logged reason and the mission in progress kept; consecutive duplicate way-points are collapsed
+with a warning. Odometry that fails :func:`~auv_smc_ros.core.validation.validate_odometry` is
+counted and warned about and does not move sigma.
+
+Restart: a supervisor that starts a mission from its ``waypoints`` parameter first listens on
+``plan`` (transient-local) until its first odometry; a plan on offer there (the previous
+instance's last publication, while that publisher lives) that is a tail of the mission resumes
+the mission at that way-point instead of p_1.
 """
 
 import math
 from typing import Any, Dict, Optional
 
+from auv_smc_ros.core.validation import collapse_duplicates, OdometryGate
 from auv_smc_ros.core.waypoints import Mission, WaypointSupervisor
 from auv_smc_ros.nodes import diagnostics, qos
-from auv_smc_ros.nodes.common import run_node
-from auv_smc_ros.nodes.conversions import (ns_to_time, odometry_to_state, path_to_points,
-                                           points_to_path, time_to_ns, WORLD_FRAME)
+from auv_smc_ros.nodes.common import run_node, ThrottledLog
+from auv_smc_ros.nodes.conversions import (ns_to_time, odometry_fields, odometry_to_state,
+                                           path_to_points, points_to_path, time_to_ns,
+                                           WORLD_FRAME)
 from auv_smc_ros.nodes.params import ParameterSet, ParamSpec
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
@@ -44,6 +57,10 @@ class SupervisorSettings:
         self.waypoints = np.array(flat, dtype=float).reshape(-1, 2)
         if self.waypoints.size:
             Mission(self.waypoints, self.acceptance_radius, self.final_radius)
+        self.max_stamp_jump = float(values['max_stamp_jump'])
+        if not math.isfinite(self.max_stamp_jump) or self.max_stamp_jump <= 0:
+            raise ValueError(f'max_stamp_jump must be a finite number > 0, got '
+                             f'{self.max_stamp_jump!r}')
         self.frame_id = str(values['frame_id'])
         self.publish_every_update = bool(values['publish_every_update'])
         self.diagnostics_period = float(values['diagnostics_period'])
@@ -61,6 +78,8 @@ SPECS = [
     ParamSpec('publish_every_update', False, 'publish plan on every odometry (lockstep), not '
               'only when it changes'),
     ParamSpec('diagnostics_period', 1.0, 'period of /diagnostics [s, node clock]', 0.0, 3600.0),
+    ParamSpec('max_stamp_jump', 5.0, 'odometry stamped more than this ahead of the last '
+              'accepted one is rejected [s]', 0.0, 1e9),
 ]
 
 
@@ -72,6 +91,12 @@ class SupervisorNode(Node):
         self.params = ParameterSet(self, SPECS, SupervisorSettings, self.on_parameters)
         self.supervisor: Optional[WaypointSupervisor] = None
         self.last_stamp_ns = 0
+        self.gate = OdometryGate(self.settings.max_stamp_jump)
+        self.rejected_odometry = 0
+        self.refused_goals = 0
+        self.resumed_from: Optional[int] = None
+        self._recovery_sub = None
+        self._log = ThrottledLog(self.get_logger())
         self._next_diagnostics_ns = 0
         self.plan_pub = self.create_publisher(Path, 'plan', qos.LATCHED)
         self.marker_pub = self.create_publisher(MarkerArray, 'markers', qos.LATCHED)
@@ -82,7 +107,11 @@ class SupervisorNode(Node):
         self.create_service(Trigger, '~/start', self.on_start)
         self.create_service(Trigger, '~/cancel', self.on_cancel)
         if self.settings.waypoints.size:
-            self.start_mission(self.settings.waypoints, 'waypoints parameter')
+            # Publish nothing before the first odometry: a previous instance's plan on offer
+            # may resume the mission (see the module docstring).
+            self.start_mission(self.settings.waypoints, 'waypoints parameter', publish=False)
+            self._recovery_sub = self.create_subscription(Path, 'plan', self.on_recovery_plan,
+                                                          qos.LATCHED)
         elif not self.settings.publish_every_update:
             self.publish_plan()
         self.get_logger().info('supervisor ready: waiting for goals')
@@ -93,35 +122,81 @@ class SupervisorNode(Node):
         return self.params.config
 
     # Goals ---------------------------------------------------------------------------------
-    def start_mission(self, points: np.ndarray, source: str) -> bool:
-        """Replace the mission in progress by ``points``; False (and a log) if refused."""
+    def start_mission(self, points: np.ndarray, source: str, publish: bool = True) -> bool:
+        """
+        Replace the mission in progress by ``points``; False (and a log) if refused.
+
+        Consecutive duplicate way-points are collapsed (with a warning) before the mission is
+        built; a refused goal keeps the mission in progress.
+        """
         settings = self.settings
         try:
-            mission = Mission(points, settings.acceptance_radius, settings.final_radius)
+            collapsed, dropped = collapse_duplicates(points)
+            mission = Mission(collapsed, settings.acceptance_radius, settings.final_radius)
         except ValueError as err:
-            self.get_logger().error(f'goal from {source} refused: {err}')
+            self.refused_goals += 1
+            kept = 'no mission' if self.supervisor is None else \
+                f'keeping the mission in progress (way-point {self.supervisor.sigma + 1} of ' \
+                f'{self.supervisor.mission.n})'
+            self.get_logger().error(f'goal from {source} refused: {err}; {kept}')
             return False
+        if dropped:
+            self.get_logger().warning(
+                f'goal from {source}: way-point(s) {[i + 1 for i in dropped]} repeat the one '
+                f'before them and were dropped ({len(dropped)} of '
+                f'{len(collapsed) + len(dropped)})')
+        self._end_recovery()
         self.supervisor = WaypointSupervisor(mission)
         self.get_logger().info(f'new mission from {source}: {mission.n} way-point(s)')
         self.publish_markers()
-        if not self.settings.publish_every_update:
+        if publish and not self.settings.publish_every_update:
             # In lockstep the plan goes out with the next odometry, stamped with it.
             self.publish_plan()
         return True
 
+    def on_recovery_plan(self, msg: Path) -> None:
+        """Resume the parameter mission at the way-point a plan on offer names (restart)."""
+        sup = self.supervisor
+        if self._recovery_sub is None or sup is None:
+            return
+        points = path_to_points(msg)
+        mission = sup.mission
+        if msg.header.frame_id and msg.header.frame_id != self.settings.frame_id:
+            return
+        remaining = points.shape[0]
+        if not 0 < remaining <= mission.n \
+                or not np.array_equal(points, mission.waypoints[mission.n - remaining:]):
+            self.get_logger().info('a plan on offer is not a tail of the waypoints parameter: '
+                                   'starting from the first way-point')
+            return
+        sigma = mission.n - remaining
+        if sigma > sup.sigma:
+            sup.sigma = sigma
+            self.resumed_from = sigma
+            self.last_stamp_ns = max(self.last_stamp_ns, time_to_ns(msg.header.stamp))
+            self.get_logger().info(f'resuming the mission at way-point {sigma + 1} of '
+                                   f'{mission.n} (plan on offer)')
+
+    def _end_recovery(self) -> None:
+        if self._recovery_sub is not None:
+            self.destroy_subscription(self._recovery_sub)
+            self._recovery_sub = None
+
     def on_waypoints(self, msg: Path) -> None:
         """Start the mission of a nav_msgs/Path."""
         if msg.header.frame_id and msg.header.frame_id != self.settings.frame_id:
+            self.refused_goals += 1
             self.get_logger().error(f'waypoints refused: frame_id {msg.header.frame_id!r} is not '
-                                    f'{self.settings.frame_id!r}')
+                                    f'{self.settings.frame_id!r}; mission kept')
             return
         self.start_mission(path_to_points(msg), 'waypoints topic')
 
     def on_goal_pose(self, msg: PoseStamped) -> None:
         """Start a single-point (DP) mission."""
         if msg.header.frame_id and msg.header.frame_id != self.settings.frame_id:
+            self.refused_goals += 1
             self.get_logger().error(f'goal_pose refused: frame_id {msg.header.frame_id!r} is not '
-                                    f'{self.settings.frame_id!r}')
+                                    f'{self.settings.frame_id!r}; mission kept')
             return
         point = np.array([[msg.pose.position.x, msg.pose.position.y]])
         self.start_mission(point, 'goal_pose topic')
@@ -150,6 +225,7 @@ class SupervisorNode(Node):
     def on_cancel(self, request: Trigger.Request, response: Trigger.Response):
         """Drop the mission: an empty plan (the controller holds a zero wrench)."""
         had = self.supervisor is not None
+        self._end_recovery()
         self.supervisor = None
         if not self.settings.publish_every_update:
             self.publish_plan()
@@ -162,14 +238,26 @@ class SupervisorNode(Node):
     def on_odom(self, msg: Odometry) -> None:
         """Apply (42)-(43) for the measured position; publish the plan when it changed."""
         stamp_ns = time_to_ns(msg.header.stamp)
+        fields, quaternion = odometry_fields(msg)
+        self.gate.max_stamp_jump_s = self.settings.max_stamp_jump
+        rejection = self.gate.check(fields, quaternion, stamp_ns)
+        if self.gate.resynchronised:
+            self.get_logger().warning(f'odometry stamps re-synchronised at {stamp_ns * 1e-9!r} s')
+        if rejection is not None:
+            # No sigma update and no plan: a lockstep controller answers it without one.
+            self.rejected_odometry += 1
+            self._log.warning(f'odom:{rejection.field}',
+                              f'odometry rejected: {rejection}; sigma unchanged')
+            return
         self.last_stamp_ns = stamp_ns
-        changed = False
+        changed = self._recovery_sub is not None   # first odometry: announce the plan
+        self._end_recovery()
         if self.supervisor is not None:
             before = self.supervisor.sigma
             state = odometry_to_state(msg)
             self.supervisor.update(stamp_ns * 1e-9, state[:2])
-            changed = self.supervisor.sigma != before
-            if changed:
+            if self.supervisor.sigma != before:
+                changed = True
                 self.get_logger().info(
                     f'way-point {before + 1} reached at t = {stamp_ns * 1e-9:.3f} s; now '
                     f'{self.supervisor.sigma + 1} of {self.supervisor.mission.n}')
@@ -188,6 +276,8 @@ class SupervisorNode(Node):
     def publish_diagnostics(self, stamp) -> None:
         """Report sigma and the mission's size."""
         sup = self.supervisor
+        counters = {'rejected_odometry': self.rejected_odometry,
+                    'refused_goals': self.refused_goals}
         if sup is None:
             values = {'sigma': -1, 'waypoints': 0}
             message = 'no mission'
@@ -197,6 +287,9 @@ class SupervisorNode(Node):
                       'switch_times': ' '.join(f'{t:.3f}' for t in sup.switch_times)}
             message = 'final way-point (DP)' if sup.at_final else \
                 f'way-point {sup.sigma + 1} of {sup.mission.n}'
+        if self.resumed_from is not None:
+            values['resumed_from'] = self.resumed_from
+        values.update(counters)
         self.diag_pub.publish(diagnostics.status_array(
             stamp, self.get_fully_qualified_name(), diagnostics.OK, message, values))
 

@@ -1,0 +1,265 @@
+"""
+Input validation and the final command guard: pure functions the nodes call (no rclpy).
+
+* :func:`validate_odometry`: a measured sample is usable (finite fields, unit quaternion, a
+  stamp that neither goes backwards nor jumps far ahead of the last accepted one), else the
+  reason naming the field and its value.
+* :func:`validate_points`: a way-point list or plan (non-empty, finite, at most
+  :data:`~auv_smc_ros.core.waypoints.MAX_WAYPOINTS` points).
+* :func:`collapse_duplicates`: drop consecutive duplicate way-points.
+* :class:`ActuatorLimits` and :func:`command_for_plan`: the controller's complete command path:
+  the law of :func:`~auv_smc_ros.core.smc.control_for_plan`, a non-finite guard (zero wrench)
+  and the optional clipping to the actuator limits.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Mapping, NamedTuple, Optional, Sequence, Tuple
+
+from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.smc import control_for_plan, ControllerConfig, ControlOutput
+from auv_smc_ros.core.waypoints import MAX_WAYPOINTS
+import numpy as np
+
+#: Largest accepted deviation of the odometry quaternion's norm from 1.
+QUATERNION_TOLERANCE = 1e-3
+
+#: Consecutive way-points closer than this [m] are duplicates.
+DUPLICATE_TOLERANCE = 1e-6
+
+
+class Rejection(NamedTuple):
+    """Why an input was refused: the offending field, its value and a sentence."""
+
+    field: str
+    value: object
+    reason: str
+
+    def __str__(self) -> str:
+        """Return the sentence (it names the field and the value)."""
+        return self.reason
+
+
+def validate_odometry(fields: Mapping[str, float], quaternion: Sequence[float], stamp_ns: int,
+                      last_stamp_ns: Optional[int], max_stamp_jump_s: float,
+                      quaternion_tolerance: float = QUATERNION_TOLERANCE
+                      ) -> Optional[Rejection]:
+    """
+    Check one odometry sample; return None when it is usable, else the :class:`Rejection`.
+
+    Parameters
+    ----------
+    fields : mapping of str to float
+        The numeric fields the controller reads, by message field name
+        (``pose.pose.position.x``, ..., ``twist.twist.angular.z``) [m, m/s, rad/s].
+    quaternion : sequence of 4 floats
+        Orientation ``(x, y, z, w)``; its norm must be 1 within ``quaternion_tolerance``.
+    stamp_ns : int
+        Header stamp of the sample [ns].
+    last_stamp_ns : int or None
+        Stamp of the last accepted sample [ns] (None: no baseline, any stamp is accepted). An
+        equal stamp is accepted (the lockstep simulator resends overdue odometry).
+    max_stamp_jump_s : float
+        Largest accepted step forward from ``last_stamp_ns`` [s].
+    quaternion_tolerance : float
+        Largest accepted ``|norm - 1|``.
+
+    Returns
+    -------
+    Rejection or None
+        The first problem found, naming the field and its value.
+
+    """
+    names = ('x', 'y', 'z', 'w')
+    for name, value in list(fields.items()) + [
+            (f'pose.pose.orientation.{n}', q) for n, q in zip(names, quaternion)]:
+        if not math.isfinite(float(value)):
+            return Rejection(name, value, f'{name} is {float(value)!r} (not finite)')
+    norm = math.sqrt(sum(float(q) * float(q) for q in quaternion))
+    if abs(norm - 1.0) > quaternion_tolerance:
+        return Rejection('pose.pose.orientation', norm,
+                         f'pose.pose.orientation has norm {norm!r}, not 1 '
+                         f'(tolerance {quaternion_tolerance!r})')
+    if last_stamp_ns is not None:
+        step_s = (int(stamp_ns) - int(last_stamp_ns)) * 1e-9
+        if step_s < 0.0:
+            return Rejection('header.stamp', stamp_ns * 1e-9,
+                             f'header.stamp {stamp_ns * 1e-9!r} s goes backwards (last '
+                             f'accepted {last_stamp_ns * 1e-9!r} s)')
+        if step_s > max_stamp_jump_s:
+            return Rejection('header.stamp', stamp_ns * 1e-9,
+                             f'header.stamp {stamp_ns * 1e-9!r} s jumps {step_s!r} s ahead of '
+                             f'the last accepted {last_stamp_ns * 1e-9!r} s (max_stamp_jump '
+                             f'{max_stamp_jump_s!r} s)')
+    return None
+
+
+class OdometryGate:
+    """
+    :func:`validate_odometry` with the stamp baseline kept: the last accepted stamp.
+
+    ``resync_after`` consecutive samples refused only for their stamp (a restarted odometry
+    source counting from 0 again, a clock that was set) make the next such sample the new
+    baseline, with ``resynchronised`` set; an isolated bad stamp stays refused.
+
+    Parameters
+    ----------
+    max_stamp_jump_s : float
+        Largest accepted step forward from the last accepted stamp [s].
+    resync_after : int
+        Consecutive stamp refusals after which the stamps are re-synchronised.
+
+    """
+
+    def __init__(self, max_stamp_jump_s: float, resync_after: int = 10) -> None:
+        self.max_stamp_jump_s = float(max_stamp_jump_s)
+        self.resync_after = int(resync_after)
+        self.last_stamp_ns: Optional[int] = None
+        self.stamp_refusals = 0
+        self.resynchronised = False
+
+    def reset(self) -> None:
+        """Forget the baseline: the next finite sample is accepted whatever its stamp."""
+        self.last_stamp_ns = None
+        self.stamp_refusals = 0
+
+    def check(self, fields: Mapping[str, float], quaternion: Sequence[float],
+              stamp_ns: int) -> Optional[Rejection]:
+        """Validate one sample (see :func:`validate_odometry`); accepted: it is the baseline."""
+        self.resynchronised = False
+        rejection = validate_odometry(fields, quaternion, stamp_ns, self.last_stamp_ns,
+                                      self.max_stamp_jump_s)
+        if rejection is not None and rejection.field == 'header.stamp':
+            self.stamp_refusals += 1
+            if self.stamp_refusals <= self.resync_after:
+                return rejection
+            self.resynchronised = True
+        elif rejection is not None:
+            return rejection
+        self.stamp_refusals = 0
+        self.last_stamp_ns = int(stamp_ns)
+        return None
+
+
+def validate_points(points, what: str = 'waypoints', allow_empty: bool = False,
+                    max_points: int = MAX_WAYPOINTS) -> Optional[Rejection]:
+    """
+    Check a way-point list or plan of shape (n, 2); return None or the :class:`Rejection`.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        Positions (x, y) [m].
+    what : str
+        Name used in the message (``waypoints``, ``plan``).
+    allow_empty : bool
+        Accept n = 0 (an empty plan means: no mission).
+    max_points : int
+        Largest accepted n.
+
+    Returns
+    -------
+    Rejection or None
+        Empty, too many, or the first non-finite coordinate.
+
+    """
+    array = np.asarray(points, dtype=float).reshape(-1, 2)
+    if array.shape[0] == 0 and not allow_empty:
+        return Rejection(what, [], f'{what} is empty')
+    if array.shape[0] > max_points:
+        return Rejection(what, array.shape[0], f'{what} has {array.shape[0]} points; at most '
+                         f'{max_points} are accepted')
+    bad = np.argwhere(~np.isfinite(array))
+    if bad.size:
+        i, j = (int(k) for k in bad[0])
+        name = f'{what}[{i}].{"xy"[j]}'
+        return Rejection(name, float(array[i, j]),
+                         f'{name} is {float(array[i, j])!r} (not finite)')
+    return None
+
+
+def collapse_duplicates(points, tolerance: float = DUPLICATE_TOLERANCE
+                        ) -> Tuple[np.ndarray, Tuple[int, ...]]:
+    """
+    Drop every way-point within ``tolerance`` [m] of the one before it.
+
+    Returns the new (m, 2) array (a copy; the input is not modified) and the 0-based indices of
+    the points dropped.
+    """
+    array = np.array(points, dtype=float).reshape(-1, 2)
+    if array.shape[0] < 2:
+        return array, ()
+    step = np.hypot(*(array[1:] - array[:-1]).T)
+    dropped = tuple(int(i) + 1 for i in np.flatnonzero(step <= tolerance))
+    keep = np.ones(array.shape[0], dtype=bool)
+    keep[list(dropped)] = False
+    return array[keep], dropped
+
+
+def _limit(name: str, value: float) -> float:
+    value = float(value)
+    if math.isnan(value) or value < 0.0:
+        raise ConfigError(f'{name} must be >= 0 (0 or inf: no limit), got {value!r}')
+    return math.inf if value == 0.0 else value
+
+
+@dataclass(frozen=True)
+class ActuatorLimits:
+    """
+    Optional symmetric actuator limits; 0 or inf means no limit.
+
+    Parameters
+    ----------
+    max_surge_force : float
+        Largest |tau_u| [N].
+    max_yaw_torque : float
+        Largest |tau_r| [N m].
+
+    """
+
+    max_surge_force: float = math.inf
+    max_yaw_torque: float = math.inf
+
+    def __post_init__(self) -> None:
+        """Validate (>= 0, not NaN) and store 0 as inf."""
+        for name in ('max_surge_force', 'max_yaw_torque'):
+            object.__setattr__(self, name, _limit(name, getattr(self, name)))
+
+
+class Command(NamedTuple):
+    """The controller's final command for one sample."""
+
+    tau_u: float          #: surge force [N], finite and within the limits
+    tau_r: float          #: yaw torque [N m], finite and within the limits
+    clipped_u: bool       #: the law's tau_u exceeded max_surge_force
+    clipped_r: bool       #: the law's tau_r exceeded max_yaw_torque
+    nonfinite: bool       #: the law gave a non-finite value: the command is a zero wrench
+    output: ControlOutput  #: what the law returned (e, beta, S1, S2, mode, raw commands)
+
+
+def limit_command(tau_u: float, tau_r: float, limits: ActuatorLimits,
+                  output: Optional[ControlOutput] = None) -> Command:
+    """Apply the non-finite guard (zero wrench) and the clipping to one raw command."""
+    tau_u, tau_r = float(tau_u), float(tau_r)
+    if not (math.isfinite(tau_u) and math.isfinite(tau_r)):
+        return Command(0.0, 0.0, False, False, True, output)
+    clipped_u = abs(tau_u) > limits.max_surge_force
+    clipped_r = abs(tau_r) > limits.max_yaw_torque
+    if clipped_u:
+        tau_u = math.copysign(limits.max_surge_force, tau_u)
+    if clipped_r:
+        tau_r = math.copysign(limits.max_yaw_torque, tau_r)
+    return Command(tau_u, tau_r, clipped_u, clipped_r, False, output)
+
+
+def command_for_plan(state, plan, final_radius: float, config: ControllerConfig,
+                     limits: ActuatorLimits = ActuatorLimits()) -> Command:
+    """
+    Return the controller node's command for one state ``[x, y, psi, u, v, r]`` and plan.
+
+    The law of :func:`~auv_smc_ros.core.smc.control_for_plan`, then :func:`limit_command`:
+    the result is always finite and within ``limits``.
+    """
+    with np.errstate(all='ignore'):
+        out = control_for_plan(state, plan, final_radius, config)
+    return limit_command(out.tau_u, out.tau_r, limits, out)
