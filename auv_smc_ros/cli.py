@@ -10,6 +10,7 @@ plot       the paper's figures of a run (bag or trajectory CSV)
 campaign   Monte Carlo robustness study on the vectorised batch
 replay     replay an MCAP bag on ROS 2 topics (as ros2 bag play)
 rerun      re-run the controller on a bag and compare with the recorded commands
+recover    rewrite a damaged MCAP bag (killed recorder) as a complete, indexed one
 
 """
 
@@ -22,6 +23,7 @@ from typing import List, Optional
 from auv_smc_ros.analysis.campaign import add_campaign_command
 from auv_smc_ros.analysis.plots import add_plot_command
 from auv_smc_ros.bag.player_node import add_replay_command
+from auv_smc_ros.bag.recover import add_recover_command
 from auv_smc_ros.bag.rerun import add_rerun_command
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.metrics import trajectory_metrics
@@ -238,6 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_campaign_command(sub)
     add_replay_command(sub)
     add_rerun_command(sub)
+    add_recover_command(sub)
     return parser
 
 

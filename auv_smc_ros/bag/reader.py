@@ -18,13 +18,14 @@ from typing import Any, Dict, Iterable, Iterator, NamedTuple, Optional, Union
 
 from auv_smc_ros.bag.errors import BagError, BagFormatError, UnknownMessageType
 from auv_smc_ros.bag.schema import normalize_type_name, split_type_name
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
+from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
-from mcap.records import Channel, Footer, Message, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Header, Message, Metadata, Schema
 
 __all__ = ['BagMessage', 'TopicInfo', 'BagInfo', 'read_messages', 'bag_info', 'deserialize',
-           'message_class']
+           'message_class', 'scan_records']
 
 _MAGIC = b'\x89MCAP0\r\n'
 # What the mcap library and the decompressors raise on damaged input.
@@ -159,8 +160,9 @@ def read_messages(path: PathLike, topics: Optional[Iterable[str]] = None, *,
     topics : iterable of str, optional
         Only these topics (default: all).
     recover : bool
-        Read a file without footer (a killed recorder's) linearly, in file order, up to its last
-        complete record, instead of raising.
+        Read a file without footer (a killed recorder's, or one cut short) linearly, in file
+        order, up to its last complete record (also inside a truncated chunk, see
+        :func:`scan_records`), instead of raising.
 
     Returns
     -------
@@ -215,18 +217,7 @@ def _recover_records(stream: io.BufferedReader, path: Path,
                      wanted: Optional[set]) -> Iterator[BagMessage]:
     schemas: Dict[int, Schema] = {}
     channels: Dict[int, Channel] = {}
-    records = StreamReader(stream).records
-    header_checked = False
-    while True:
-        try:
-            record = next(records)
-        except StopIteration:
-            return
-        except _DECODE_ERRORS:
-            return  # the incomplete tail of a killed recorder's file
-        if not header_checked:
-            header_checked = True
-            _check_profile(getattr(record, 'profile', ''), path)
+    for record in scan_records(stream, path):
         if isinstance(record, Schema):
             schemas[record.id] = record
         elif isinstance(record, Channel):
@@ -237,8 +228,134 @@ def _recover_records(stream: io.BufferedReader, path: Path,
                 continue
             yield BagMessage(channel.topic, _type_name(schemas.get(channel.schema_id)),
                              bytes(record.data), record.log_time, record.publish_time)
-        elif isinstance(record, Footer):
+
+
+_RECORD_HEAD = struct.Struct('<BQ')
+_CHUNK_HEAD = struct.Struct('<QQQII')
+_KEPT = {Opcode.HEADER: Header, Opcode.SCHEMA: Schema, Opcode.CHANNEL: Channel,
+         Opcode.MESSAGE: Message, Opcode.METADATA: Metadata}
+
+
+def _parse(opcode: int, body: bytes):
+    record_type = _KEPT.get(opcode)
+    if record_type is None:
+        return None
+    data = ReadDataStream(io.BytesIO(body))
+    return record_type.read(data, len(body)) if opcode == Opcode.MESSAGE else \
+        record_type.read(data)
+
+
+def _records_of(data: bytes) -> Iterator[Any]:
+    """Yield the schema, channel and message records of chunk contents up to the first cut."""
+    offset = 0
+    while offset + _RECORD_HEAD.size <= len(data):
+        opcode, length = _RECORD_HEAD.unpack_from(data, offset)
+        start = offset + _RECORD_HEAD.size
+        if start + length > len(data):
             return
+        try:
+            record = _parse(opcode, data[start:start + length])
+        except _DECODE_ERRORS:
+            return
+        if record is not None:
+            yield record
+        offset = start + length
+
+
+def _chunk_contents(body: bytes) -> bytes:
+    """Decompress a Chunk record's body, or as much as there is of a truncated one."""
+    if len(body) < _CHUNK_HEAD.size:
+        return b''
+    compression_length = _CHUNK_HEAD.unpack_from(body)[4]
+    offset = _CHUNK_HEAD.size
+    compression = body[offset:offset + compression_length].decode('utf-8', 'replace')
+    offset += compression_length + 8
+    data = body[offset:]
+    if compression == 'zstd':
+        import zstandard
+        return zstandard.ZstdDecompressor().decompressobj().decompress(data)
+    if compression == 'lz4':
+        import lz4.frame
+        return lz4.frame.LZ4FrameDecompressor().decompress(data)
+    if compression == '':
+        return data
+    raise BagFormatError(f'unknown chunk compression {compression!r}')
+
+
+def scan_records(stream: io.BufferedReader, path: Path) -> Iterator[Any]:
+    """
+    Read the data section of an MCAP file linearly, up to its first damage.
+
+    Unlike the ``mcap`` stream reader this also yields the complete records of a *truncated*
+    chunk (a file cut while a chunk was being written, or copied short): the compressed stream
+    of zstd and lz4 chunks decodes block by block, so the messages before the cut are kept.
+
+    Parameters
+    ----------
+    stream : binary file
+        The file, opened for reading; read from its start.
+    path : pathlib.Path
+        Its name in error messages.
+
+    Returns
+    -------
+    iterator
+        ``mcap.records`` Header (first), Schema, Channel, Message and Metadata records in file
+        order; the iteration ends at the Data End or Footer record, or before the first record
+        that is incomplete or cannot be decoded.
+
+    Raises
+    ------
+    BagFormatError
+        If the file is not MCAP (no magic) or not the ``ros2`` profile (at the first record).
+
+    """
+    stream.seek(0, io.SEEK_END)
+    size = stream.tell()
+    stream.seek(0)
+    _check_start(stream, path)
+    stream.seek(len(_MAGIC))
+    position = len(_MAGIC)
+    header_checked = False
+    while True:
+        head = stream.read(_RECORD_HEAD.size)
+        if len(head) < _RECORD_HEAD.size:
+            return
+        opcode, length = _RECORD_HEAD.unpack(head)
+        position += _RECORD_HEAD.size
+        body = stream.read(min(length, size - position))
+        position += len(body)
+        complete = len(body) == length
+        if not header_checked:
+            header_checked = True
+            header = None
+            if opcode == Opcode.HEADER and complete:
+                try:
+                    header = _parse(opcode, body)
+                except _DECODE_ERRORS:
+                    header = None
+            if header is None:
+                raise BagFormatError(f'{path}: corrupt MCAP file: no Header record at the start')
+            _check_profile(header.profile, path)
+            yield header
+            continue
+        if opcode == Opcode.CHUNK:
+            try:
+                contents = _chunk_contents(body)
+            except (BagFormatError,) + _DECODE_ERRORS:
+                return
+            yield from _records_of(contents)
+            if not complete:
+                return
+            continue
+        if not complete or opcode in (Opcode.DATA_END, Opcode.FOOTER):
+            return
+        try:
+            record = _parse(opcode, body)
+        except _DECODE_ERRORS:
+            return
+        if record is not None:
+            yield record
 
 
 def bag_info(path: PathLike) -> BagInfo:

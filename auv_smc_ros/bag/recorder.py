@@ -17,11 +17,16 @@ you give it:
   publisher's source timestamp from the message info (0 if the RMW gives none, then the log
   time);
 * the writer flushes every ``flush_period_s`` of wall time (see
-  :mod:`auv_smc_ros.bag.writer`).
+  :mod:`auv_smc_ros.bag.writer`);
+* a write failure (a full disk) is logged once, as one error line naming the file and the
+  reason; recording stops (the callbacks write nothing more, the discovery timer stops),
+  :attr:`Recorder.error` holds the error and ``on_error`` is called once; :meth:`Recorder.close`
+  then closes the file as it is (readable with ``read_messages(..., recover=True)``, or
+  rewritten complete by ``python -m auv_smc_ros recover``).
 """
 
 import threading
-from typing import Dict, List, Optional, Sequence, Tuple, Union
+from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 from auv_smc_ros.bag.errors import BagError
 from auv_smc_ros.bag.reader import message_class
@@ -86,6 +91,9 @@ class Recorder:
         Take the publisher's source timestamp from the message info as publish time (as
         rosbag2 does). rclpy's EventsExecutor (Jazzy) cannot call callbacks that take message
         info; with ``False`` the publish time is the log time.
+    on_error : callable, optional
+        Called once, with the :class:`~auv_smc_ros.bag.errors.BagWriteError`, when writing
+        fails and recording stops (on the executor's thread).
 
     Raises
     ------
@@ -97,8 +105,11 @@ class Recorder:
     def __init__(self, node: Node, path, topics: Sequence[TopicSpec] = (), *,
                  chunk_size: int = DEFAULT_CHUNK_SIZE, compression: str = 'zstd',
                  flush_period_s: Optional[float] = 1.0, qos_depth: int = 100,
-                 discovery_period_s: float = 0.1, message_info: bool = True) -> None:
+                 discovery_period_s: float = 0.1, message_info: bool = True,
+                 on_error: Optional[Callable[[BagError], None]] = None) -> None:
         self._node = node
+        self._on_error = on_error
+        self._error: Optional[BagError] = None
         self._message_info = bool(message_info)
         self._qos_depth = int(qos_depth)
         self._wanted: Dict[str, Optional[str]] = {}
@@ -133,13 +144,26 @@ class Recorder:
         return self.writer.counts
 
     @property
+    def error(self) -> Optional[BagError]:
+        """Return the write failure that stopped the recording, or None."""
+        return self._error
+
+    @property
     def subscribed_topics(self) -> List[str]:
         """Topics subscribed so far."""
         with self._lock:
             return sorted(self._subscriptions)
 
     def close(self) -> None:
-        """Stop recording: destroy the timer and subscriptions, finish the file (idempotent)."""
+        """
+        Stop recording: destroy the timer and subscriptions, finish the file (idempotent).
+
+        Raises
+        ------
+        BagWriteError
+            If the file cannot be finished (and the failure was not reported already).
+
+        """
         with self._lock:
             if self.writer.closed:
                 return
@@ -148,12 +172,35 @@ class Recorder:
                 self._timer = None
             for subscription in self._subscriptions.values():
                 self._node.destroy_subscription(subscription)
-            self.writer.close()
+            self._subscriptions.clear()
+            try:
+                self.writer.close()
+            except BagError as error:
+                if self._error is None:
+                    self._error = error
+                raise
 
     # -- discovery and recording -----------------------------------------------------------
-    def _discover(self) -> None:
+    def _stop_on_error(self, error: BagError) -> None:
+        """Log a write failure once and stop recording."""
         with self._lock:
-            if self.writer.closed:
+            if self._error is not None:
+                return
+            self._error = error
+            if self._timer is not None:
+                self._timer.cancel()
+        self._node.get_logger().error(
+            f'{error}; the file up to the last flush is readable (repair it with: python -m '
+            f'auv_smc_ros recover {self.writer.path})')
+        if self._on_error is not None:
+            self._on_error(error)
+
+    def _discover(self) -> None:
+        if self.writer.error is not None:
+            self._stop_on_error(self.writer.error)
+            return
+        with self._lock:
+            if self.writer.closed or self._error is not None:
                 return
             if self._record_all:
                 names = dict(self._node.get_topic_names_and_types())
@@ -212,12 +259,14 @@ class Recorder:
         def callback(data: bytes, info) -> None:
             log_time = clock.now().nanoseconds
             source = info.get('source_timestamp', 0) if isinstance(info, dict) else 0
-            if writer.closed:
+            if writer.closed or self._error is not None:
                 return
             try:
                 writer.write(name, data, log_time, source if source > 0 else log_time)
             except BagError as error:
-                if not writer.closed:
+                if writer.error is not None:
+                    self._stop_on_error(writer.error)
+                elif not writer.closed:
                     self._node.get_logger().error(f'{name}: {error}', throttle_duration_sec=5.0)
 
         if self._message_info:

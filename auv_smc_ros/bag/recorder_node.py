@@ -11,6 +11,10 @@ Parameters of the node ``recorder``:
   ``flush_period`` (float, wall-clock seconds between flushes; 0 after every message).
 
 The file is finished (summary, footer) on SIGINT / Ctrl-C and on an external shutdown.
+
+Exit status: 0 recorded and finished; 1 the bag cannot be created (one line on stderr, at
+start-up, before any subscription) or writing it failed later (a full disk: one error line, the
+recording stops, the file up to the last flush stays readable and the process exits).
 """
 
 import argparse
@@ -51,8 +55,10 @@ def _make_node_class():
     from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.exceptions import ParameterUninitializedException
     from rclpy.node import Node
+    from rclpy.task import Future
     from rclpy.parameter import Parameter
 
+    from auv_smc_ros.bag.errors import BagError
     from auv_smc_ros.bag.recorder import Recorder
     from auv_smc_ros.bag.writer import DEFAULT_CHUNK_SIZE
 
@@ -61,6 +67,8 @@ def _make_node_class():
 
         def __init__(self) -> None:
             super().__init__('recorder')
+            #: Done (with the error) when writing failed and recording stopped.
+            self.failed = Future()
             self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
                 description='topics to record (name or name:pkg/msg/Type); empty: all'))
             self.declare_parameter('output', '', ParameterDescriptor(
@@ -81,17 +89,22 @@ def _make_node_class():
                 self, output, [_parse_topic(t) for t in topics],
                 chunk_size=int(self.get_parameter('chunk_size').value),
                 compression=str(self.get_parameter('compression').value),
-                flush_period_s=float(self.get_parameter('flush_period').value))
+                flush_period_s=float(self.get_parameter('flush_period').value),
+                on_error=self.failed.set_result)
             self.get_logger().info(
                 f'recording {", ".join(topics) if topics else "all topics"} '
                 f'into {self.recorder.path}')
 
         def destroy_node(self) -> None:
-            """Finish the bag file, then destroy the node."""
-            self.recorder.close()
+            """Finish the bag file, then destroy the node (a write failure is kept)."""
+            try:
+                self.recorder.close()
+            except BagError:
+                pass   # kept in self.recorder.error, reported by main()
             counts = self.recorder.counts
-            self.get_logger().info(
-                f'wrote {sum(counts.values())} messages to {self.recorder.path}: {counts}')
+            if self.recorder.error is None:
+                self.get_logger().info(
+                    f'wrote {sum(counts.values())} messages to {self.recorder.path}: {counts}')
             super().destroy_node()
 
     return RecorderNode
@@ -110,7 +123,7 @@ def main(args: Optional[List[str]] = None) -> int:
     Returns
     -------
     int
-        0 on success, 1 if the bag could not be created.
+        0 on success, 1 if the bag could not be created or written.
 
     """
     argv = sys.argv[1:] if args is None else list(args)
@@ -127,7 +140,7 @@ def main(args: Optional[List[str]] = None) -> int:
     node = None
     try:
         node = _make_node_class()()
-        rclpy.spin(node)
+        rclpy.spin_until_future_complete(node, node.failed)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except BagError as error:
@@ -137,6 +150,10 @@ def main(args: Optional[List[str]] = None) -> int:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+    if node.recorder.error is not None:
+        if not node.failed.done():  # the file could not be finished at shutdown
+            print(f'recorder: {node.recorder.error}', file=sys.stderr)
+        return 1   # a failure during the recording was logged once by the Recorder
     return 0
 
 

@@ -23,6 +23,17 @@ the next one. A recorder killed with SIGKILL thus loses at most the messages of 
 summary or footer; :func:`auv_smc_ros.bag.reader.read_messages` with ``recover=True`` reads
 their complete chunks. Each flush ends a chunk, so a short period gives smaller chunks and
 slightly worse compression (measured in the tests' benchmark).
+
+Write failures
+--------------
+The file is created, the Header written and flushed in the constructor, so a path that cannot
+be written (missing or non-directory parent, permission, read-only or full file system) is a
+:class:`~auv_smc_ros.bag.errors.BagWriteError` at once. A write that fails later (a full disk)
+puts the writer in a failed state: the first failing call raises the ``BagWriteError`` (the
+flush thread's failure is raised by the next call), :attr:`McapBagWriter.error` keeps it, every
+later :meth:`~McapBagWriter.write` raises it again, and :meth:`~McapBagWriter.close` closes the
+file without a summary (what reached the file before stays readable with ``recover=True``, or
+can be rewritten by ``python -m auv_smc_ros recover``).
 """
 
 from importlib import metadata as importlib_metadata
@@ -39,7 +50,8 @@ from auv_smc_ros.bag.schema import (
 from mcap.writer import CompressionType, LIBRARY_IDENTIFIER, Writer
 import yaml
 
-__all__ = ['McapBagWriter', 'COMPRESSIONS', 'DEFAULT_CHUNK_SIZE', 'LIBRARY', 'PROFILE']
+__all__ = ['McapBagWriter', 'COMPRESSIONS', 'DEFAULT_CHUNK_SIZE', 'LIBRARY', 'PROFILE',
+           'rosbag2_metadata_yaml']
 
 #: The MCAP profile of ROS 2 bags.
 PROFILE = 'ros2'
@@ -67,6 +79,22 @@ def _package_version() -> str:
 
 #: Header ``library`` string; rosbag2 Jazzy writes ``'libmcap 1.3.0'`` (its MCAP C++ library).
 LIBRARY = f'auv_smc_ros {_package_version()}; {LIBRARY_IDENTIFIER}'
+
+
+def _open_stream(path: Path, mode: str):
+    """Open the bag file (a seam for the fault-injection tests)."""
+    return open(path, mode)
+
+
+def _reason(error: OSError) -> str:
+    return error.strerror or str(error) or type(error).__name__
+
+
+def _close_quietly(stream) -> None:
+    try:
+        stream.close()
+    except OSError:
+        pass
 
 
 class _Topic:
@@ -139,20 +167,30 @@ class McapBagWriter:
         self._message_count = 0
         self._dirty = False
         self._closed = False
-        self._flush_error: Optional[BaseException] = None
+        self._error: Optional[BagWriteError] = None
+        self._error_reported = False
         try:
             if self.path.is_dir():
                 raise IsADirectoryError(21, 'Is a directory')
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._stream = open(self.path, 'wb' if overwrite else 'xb')
+            self._stream = _open_stream(self.path, 'wb' if overwrite else 'xb')
         except OSError as error:
-            reason = error.strerror or str(error)
+            reason = _reason(error)
             if isinstance(error, FileExistsError):
-                reason = 'file exists (pass overwrite=True to replace it)'
+                if self.path.parent.is_dir():
+                    reason = 'file exists (pass overwrite=True to replace it)'
+                else:
+                    reason = f'Not a directory: {str(self.path.parent)!r}'
             raise BagWriteError(f'cannot write bag {str(self.path)!r}: {reason}') from None
-        self._writer = Writer(
-            self._stream, chunk_size=self.chunk_size, compression=COMPRESSIONS[compression])
-        self._writer.start(profile=PROFILE, library=library)
+        try:
+            self._writer = Writer(
+                self._stream, chunk_size=self.chunk_size, compression=COMPRESSIONS[compression])
+            self._writer.start(profile=PROFILE, library=library)
+            self._stream.flush()  # a full disk shows now, not at the first chunk
+        except OSError as error:
+            _close_quietly(self._stream)
+            raise BagWriteError(
+                f'cannot write bag {str(self.path)!r}: {_reason(error)}') from None
         self._stop = threading.Event()
         self._thread: Optional[threading.Thread] = None
         if self.flush_period_s:
@@ -259,9 +297,12 @@ class McapBagWriter:
             entry = self._topics.get(topic)
             if entry is None:
                 raise UnknownTopic(f'topic {topic!r} was not added to bag {str(self.path)!r}')
-            self._writer.add_message(
-                channel_id=entry.channel_id, log_time=log_time, data=bytes(data),
-                publish_time=publish_time, sequence=entry.count)
+            try:
+                self._writer.add_message(
+                    channel_id=entry.channel_id, log_time=log_time, data=bytes(data),
+                    publish_time=publish_time, sequence=entry.count)
+            except OSError as error:
+                raise self._fail(error) from None
             entry.count += 1
             self._message_count += 1
             self._start_ns = log_time if self._start_ns is None else min(self._start_ns, log_time)
@@ -307,7 +348,7 @@ class McapBagWriter:
                 self._writer.add_metadata(name, items)
                 self._stream.flush()
             except OSError as error:
-                raise BagWriteError(f'cannot write bag {str(self.path)!r}: {error}') from None
+                raise self._fail(error) from None
 
     def flush(self) -> None:
         """End the open chunk and flush everything written so far to the operating system."""
@@ -319,12 +360,14 @@ class McapBagWriter:
         """
         Finish the file: last chunk, rosbag2 metadata record, summary, footer; close it.
 
-        Safe to call more than once.
+        Safe to call more than once. After a write failure (:attr:`error`) the file is closed
+        as it is, without a summary.
 
         Raises
         ------
-        BagError
-            If the periodic flush had failed (the file is closed anyway).
+        BagWriteError
+            If finishing the file fails, or if the periodic flush had failed and no call
+            raised that yet (the file is closed anyway).
 
         """
         with self._lock:
@@ -332,28 +375,39 @@ class McapBagWriter:
                 return
             self._closed = True
             self._stop.set()
-            try:
-                self._writer.add_metadata('rosbag2', {
-                    'serialized_metadata': self._rosbag2_metadata_yaml()})
-                self._writer.finish()
-                self._stream.flush()
-                if self._fsync:
-                    os.fsync(self._stream.fileno())
-            except OSError as error:
-                raise BagWriteError(f'cannot finish bag {str(self.path)!r}: {error}') from None
-            finally:
-                self._stream.close()
+            if self._error is not None:
+                _close_quietly(self._stream)
+            else:
+                try:
+                    self._writer.add_metadata('rosbag2', {
+                        'serialized_metadata': self._rosbag2_metadata_yaml()})
+                    self._writer.finish()
+                    self._stream.flush()
+                    if self._fsync:
+                        os.fsync(self._stream.fileno())
+                    self._stream.close()
+                except OSError as error:
+                    _close_quietly(self._stream)
+                    self._error = BagWriteError(
+                        f'cannot finish bag {str(self.path)!r}: {_reason(error)}')
+                    self._error_reported = True
+                    raise self._error from None
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout=5.0)
-        if self._flush_error is not None:
-            raise BagWriteError(
-                f'periodic flush of {str(self.path)!r} failed: {self._flush_error}')
+        if self._error is not None and not self._error_reported:
+            self._error_reported = True
+            raise self._error
 
     # -- state -----------------------------------------------------------------------------
     @property
     def closed(self) -> bool:
         """Whether :meth:`close` was called."""
         return self._closed
+
+    @property
+    def error(self) -> Optional[BagWriteError]:
+        """Return the write failure that stopped this writer, or None."""
+        return self._error
 
     @property
     def counts(self) -> Dict[str, int]:
@@ -374,11 +428,20 @@ class McapBagWriter:
 
     # -- internals -------------------------------------------------------------------------
     def _check_open(self) -> None:
+        if self._error is not None:
+            self._error_reported = True
+            raise self._error
         if self._closed:
             raise BagError(f'bag {str(self.path)!r} is closed')
-        if self._flush_error is not None:
-            raise BagWriteError(
-                f'periodic flush of {str(self.path)!r} failed: {self._flush_error}')
+
+    def _fail(self, error: OSError) -> BagWriteError:
+        """Enter the failed state on the first write error; return the error to raise."""
+        if self._error is None:
+            self._error = BagWriteError(
+                f'cannot write bag {str(self.path)!r}: {_reason(error)}; recording stopped '
+                f'after {self._message_count} messages')
+        self._error_reported = True
+        return self._error
 
     def _flush_locked(self) -> None:
         try:
@@ -386,7 +449,7 @@ class McapBagWriter:
             if self._fsync:
                 os.fsync(self._stream.fileno())
         except OSError as error:
-            raise BagWriteError(f'cannot write bag {str(self.path)!r}: {error}') from None
+            raise self._fail(error) from None
         self._dirty = False
 
     def _flush_loop(self) -> None:
@@ -401,42 +464,71 @@ class McapBagWriter:
                     continue
                 try:
                     self._flush_locked()
-                except BaseException as error:  # noqa: B902 - reported by write()/close()
-                    self._flush_error = error
+                except BagWriteError:
+                    self._error_reported = False  # raised by the next write() or close()
                     return
 
     def _rosbag2_metadata_yaml(self) -> str:
         """Return the ``serialized_metadata`` of the ``rosbag2`` metadata record (version 9)."""
-        start = self._start_ns or 0
-        duration = (self._end_ns - start) if self._end_ns is not None else 0
-        topics = []
-        for entry in self._topics.values():
-            profiles = []
-            for profile in parse_qos_profiles_yaml(entry.qos_yaml):
-                profiles.append(yaml.safe_load(qos_profiles_yaml([profile]))[0])
-            topics.append({
-                'topic_metadata': {
-                    'name': entry.name, 'type': entry.type_name,
-                    'serialization_format': MESSAGE_ENCODING,
-                    'offered_qos_profiles': profiles,
-                    'type_description_hash': entry.type_hash},
-                'message_count': entry.count})
-        info = {
-            'version': ROSBAG2_METADATA_VERSION,
-            'storage_identifier': 'mcap',
-            'duration': {'nanoseconds': duration},
+        return rosbag2_metadata_yaml(
+            self.path.name,
+            [(e.name, e.type_name, e.qos_yaml, e.type_hash, e.count)
+             for e in self._topics.values()],
+            self._start_ns, self._end_ns)
+
+
+def rosbag2_metadata_yaml(file_name: str, topics, start_ns: Optional[int],
+                          end_ns: Optional[int]) -> str:
+    """
+    Return the ``serialized_metadata`` of a ``rosbag2`` metadata record (version 9).
+
+    Parameters
+    ----------
+    file_name : str
+        The bag file's name (``relative_file_paths``).
+    topics : iterable of tuple
+        ``(name, type_name, offered_qos_profiles_yaml, type_hash, message_count)`` per topic.
+    start_ns, end_ns : int or None
+        Log time of the first and last message (None: no message).
+
+    Returns
+    -------
+    str
+        The YAML text rosbag2 Jazzy writes.
+
+    """
+    start = start_ns or 0
+    duration = (end_ns - start) if end_ns is not None else 0
+    entries = []
+    total = 0
+    for name, type_name, qos_yaml, topic_type_hash, count in topics:
+        profiles = []
+        for profile in parse_qos_profiles_yaml(qos_yaml):
+            profiles.append(yaml.safe_load(qos_profiles_yaml([profile]))[0])
+        entries.append({
+            'topic_metadata': {
+                'name': name, 'type': type_name,
+                'serialization_format': MESSAGE_ENCODING,
+                'offered_qos_profiles': profiles,
+                'type_description_hash': topic_type_hash},
+            'message_count': int(count)})
+        total += int(count)
+    info = {
+        'version': ROSBAG2_METADATA_VERSION,
+        'storage_identifier': 'mcap',
+        'duration': {'nanoseconds': duration},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': total,
+        'topics_with_message_count': entries,
+        'compression_format': '',
+        'compression_mode': '',
+        'relative_file_paths': [file_name],
+        'files': [{
+            'path': file_name,
             'starting_time': {'nanoseconds_since_epoch': start},
-            'message_count': self._message_count,
-            'topics_with_message_count': topics,
-            'compression_format': '',
-            'compression_mode': '',
-            'relative_file_paths': [self.path.name],
-            'files': [{
-                'path': self.path.name,
-                'starting_time': {'nanoseconds_since_epoch': start},
-                'duration': {'nanoseconds': duration},
-                'message_count': self._message_count}],
-            'custom_data': {},
-            'ros_distro': ROS_DISTRO,
-        }
-        return yaml.safe_dump(info, sort_keys=False, default_flow_style=False)
+            'duration': {'nanoseconds': duration},
+            'message_count': total}],
+        'custom_data': {},
+        'ros_distro': ROS_DISTRO,
+    }
+    return yaml.safe_dump(info, sort_keys=False, default_flow_style=False)
