@@ -84,6 +84,7 @@ class HarnessResult:
     missed_periods: int = 0
     bag: Optional[str] = None
     counts: Dict[str, int] = field(default_factory=dict)
+    received: Dict[str, int] = field(default_factory=dict)
 
     @property
     def steps_per_second(self) -> float:
@@ -92,11 +93,18 @@ class HarnessResult:
 
 
 class _Monitor(Node):
-    """Raw subscriptions to odom, wrench_cmd and plan; deserialised after the run."""
+    """
+    Raw subscriptions to odom, wrench_cmd and plan; deserialised after the run.
 
-    def __init__(self, **kwargs) -> None:
+    With ``keep=False`` only the counts and the last message of each topic are kept (constant
+    memory for long runs).
+    """
+
+    def __init__(self, keep: bool = True, **kwargs) -> None:
         super().__init__('harness_monitor', **kwargs)
         from auv_smc_ros.nodes import qos
+        self.keep = keep
+        self.received = {'odom': 0, 'wrench_cmd': 0, 'plan': 0}
         self.odom: List[bytes] = []
         self.wrench: List[bytes] = []
         self.plan: List[bytes] = []
@@ -105,14 +113,20 @@ class _Monitor(Node):
                                  raw=True)
         self.create_subscription(Path, 'plan', self.on_plan, qos.LATCHED, raw=True)
 
+    def _keep(self, samples: List[bytes], data: bytes, name: str) -> None:
+        self.received[name] += 1
+        if not self.keep:
+            samples.clear()
+        samples.append(data)
+
     def on_odom(self, data: bytes) -> None:
-        self.odom.append(data)
+        self._keep(self.odom, data, 'odom')
 
     def on_wrench(self, data: bytes) -> None:
-        self.wrench.append(data)
+        self._keep(self.wrench, data, 'wrench_cmd')
 
     def on_plan(self, data: bytes) -> None:
-        self.plan.append(data)
+        self._keep(self.plan, data, 'plan')
 
 
 def _mission_complete(sim: SimulatorNode, supervisor: SupervisorNode) -> bool:
@@ -164,6 +178,11 @@ class Harness:
         and waits for a goal by topic or service).
     controller_overrides : dict, optional
         Extra controller parameters (e.g. ``max_surge_force``), set after the scenario's.
+    keep_samples : bool
+        Keep every odometry, command and plan message for the result's arrays and metrics
+        (default). ``False`` (soak runs: constant memory) keeps only counts and the last
+        message: the result's arrays are empty, ``metrics`` holds the run's figures and the
+        final state only, and the simulator's latency list is not kept.
 
     """
 
@@ -173,7 +192,8 @@ class Harness:
                  domain_id: Optional[int] = None, record_topics=None,
                  start_timeout_s: float = 15.0, stall_timeout_s: float = 10.0,
                  overwrite: bool = False, send_mission: bool = True,
-                 controller_overrides: Optional[Dict[str, object]] = None) -> None:
+                 controller_overrides: Optional[Dict[str, object]] = None,
+                 keep_samples: bool = True) -> None:
         self.scenario = scenario
         self.mode = Mode(mode.value if isinstance(mode, Mode) else mode)
         self.namespace = namespace
@@ -190,6 +210,7 @@ class Harness:
         self.overwrite = overwrite
         self.send_mission = send_mission
         self.controller_overrides = dict(controller_overrides or {})
+        self.keep_samples = bool(keep_samples)
         self.node_params: Dict[str, Dict[str, object]] = {}
         self.context: Optional[Context] = None
         self.executor = None
@@ -259,7 +280,7 @@ class Harness:
         self.simulator = SimulatorNode(**self._node_kwargs(sim_params, sim_time=False))
         self.supervisor = SupervisorNode(**self._node_kwargs(supervisor_params))
         self.controller = ControllerNode(**self._node_kwargs(controller_params))
-        self.monitor = _Monitor(**self._node_kwargs({}))
+        self.monitor = _Monitor(keep=self.keep_samples, **self._node_kwargs({}))
         self.nodes = [self.simulator, self.supervisor, self.controller, self.monitor]
         if self.bag is not None:
             from auv_smc_ros.bag.recorder import Recorder
@@ -381,6 +402,8 @@ class Harness:
             self._started = True
 
         def hook(node: SimulatorNode) -> None:
+            if not self.keep_samples:
+                node.latencies_s.clear()
             if self.stop_when_complete and _mission_complete(node, self.supervisor):
                 node.finished = True
                 node.running = False
@@ -402,6 +425,8 @@ class Harness:
         final_stamp = sim.stamp_ns
         self._spin_until(lambda: self._has_wrench(final_stamp) and self._recorded_all(), 5.0,
                          'the last command')
+        if self.recorder is not None and self.recorder.error is not None:
+            raise HarnessError(f'recording failed: {self.recorder.error}')
         return self._result(self._wall, sim.step_index)
 
     def spin_for(self, seconds: float) -> None:
@@ -416,12 +441,12 @@ class Harness:
         return future.result()
 
     def _recorded_all(self) -> bool:
-        if self.recorder is None:
+        if self.recorder is None or self.recorder.error is not None:
             return True
         counts = self.recorder.counts
-        monitor = self.monitor
-        return all(counts.get(self.recorder._node.resolve_topic_name(name), 0) >= len(seen)
-                   for name, seen in (('odom', monitor.odom), ('wrench_cmd', monitor.wrench)))
+        received = self.monitor.received
+        return all(counts.get(self.recorder._node.resolve_topic_name(name), 0) >= received[name]
+                   for name in ('odom', 'wrench_cmd'))
 
     def _has_wrench(self, stamp_ns: int) -> bool:
         if not self.monitor.wrench:
@@ -430,6 +455,8 @@ class Harness:
         return time_to_ns(last.header.stamp) >= stamp_ns
 
     def _result(self, wall: float, steps: int) -> HarnessResult:
+        if not self.keep_samples:
+            return self._counts_result(wall, steps)
         odom = [deserialize_message(b, Odometry) for b in self.monitor.odom]
         wrench = {time_to_ns(m.header.stamp): wrench_to_tau(m)
                   for m in (deserialize_message(b, WrenchStamped) for b in self.monitor.wrench)}
@@ -460,6 +487,8 @@ class Harness:
             remaining = points.shape[0]
             if remaining and np.array_equal(points, mission.waypoints[mission.n - remaining:]):
                 sigma[i] = mission.n - remaining
+                if i and 0 <= sigma[i] < sigma[i - 1]:
+                    segment_start = i   # the same mission started again (~/start, respawn)
             else:
                 segment_start = i + 1
         t = stamps_arr * 1e-9
@@ -489,7 +518,29 @@ class Harness:
         return HarnessResult(t=t, state=state, tau=tau, sigma=sigma, metrics=metrics,
                              wall_time_s=wall, steps=steps, latencies_s=latencies,
                              missed_periods=self.simulator.missed_periods, bag=self.bag,
-                             counts=counts)
+                             counts=counts, received=dict(self.monitor.received))
+
+    def _counts_result(self, wall: float, steps: int) -> HarnessResult:
+        """Return the result of a ``keep_samples=False`` run: counts and the final state."""
+        x = np.array(self.simulator.state, dtype=float)
+        current = self.supervisor.supervisor
+        mission = self.scenario.mission if current is None else current.mission
+        final = mission.waypoints[-1]
+        metrics = {
+            'scenario': self.scenario.name, 'mode': self.mode.value,
+            'executor': self.executor_kind.value, 'wall_time_s': wall,
+            'steps_per_second': steps / wall if wall > 0 else None, 'samples_kept': False,
+            'final_time': float(self.simulator.t),
+            'final_distance': float(np.hypot(x[0] - final[0], x[1] - final[1])),
+            'final_speed': float(np.hypot(x[3], x[4])),
+            'missed_periods': int(self.simulator.missed_periods)}
+        empty = np.zeros((0,))
+        return HarnessResult(
+            t=empty, state=np.zeros((0, 6)), tau=np.zeros((0, 2)),
+            sigma=np.zeros((0,), dtype=np.int64), metrics=metrics, wall_time_s=wall,
+            steps=steps, missed_periods=self.simulator.missed_periods, bag=self.bag,
+            counts={} if self.recorder is None else dict(self.recorder.counts),
+            received=dict(self.monitor.received))
 
 
 def plan_points_at(plans: List[Path], stamp_ns: int) -> np.ndarray:
