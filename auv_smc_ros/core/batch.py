@@ -76,7 +76,9 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
     true = stack_vehicles(list(vehicles))
     count = len(vehicles)
     plant = PlantParams(true, disturbance)
-    x = np.broadcast_to(np.asarray(initial_state, dtype=float), (count, STATE_SIZE)).copy()
+    # Column-major state: x[:, j] (what the laws and the plant read) is contiguous.
+    x = np.asfortranarray(np.broadcast_to(np.asarray(initial_state, dtype=float),
+                                          (count, STATE_SIZE)))
     steps = int(round(duration / control_period))
     rows = steps + 1
     last = mission.n - 1
@@ -96,6 +98,7 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
         logs = (np.empty((rows, count, STATE_SIZE)), np.empty((rows, count, 2)),
                 np.empty((rows, count), dtype=np.int64))
     tau = np.zeros((count, 2))
+    all_engaged = all_in_ball = False
     for k in range(rows):
         t = k * control_period
         new_sigma = advance_batch(x[:, :2], sigma, mission)
@@ -106,20 +109,25 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
         sigma = new_sigma
         targets = mission.waypoints[sigma]
         final_leg = sigma >= last
+        tau = np.empty((count, 2), order='F')
         if np.all(final_leg):
             out = dp_control(x, targets, mission.final_radius, controller)
-            tau = np.stack((out.tau_u, out.tau_r), axis=-1)
+            tau[:, 0], tau[:, 1] = out.tau_u, out.tau_r
         elif not np.any(final_leg):
             out = waypoint_control(x, targets, controller)
-            tau = np.stack((out.tau_u, out.tau_r), axis=-1)
+            tau[:, 0], tau[:, 1] = out.tau_u, out.tau_r
         else:
             dp = dp_control(x, targets, mission.final_radius, controller)
             wp = waypoint_control(x, targets, controller)
-            tau = np.where(final_leg[:, None], np.stack((dp.tau_u, dp.tau_r), axis=-1),
-                           np.stack((wp.tau_u, wp.tau_r), axis=-1))
-        engaged = np.where(np.isnan(engaged) & final_leg, t, engaged)
+            tau[:, 0] = np.where(final_leg, dp.tau_u, wp.tau_u)
+            tau[:, 1] = np.where(final_leg, dp.tau_r, wp.tau_r)
+        if not all_engaged:
+            engaged[np.isnan(engaged) & final_leg] = t
+            all_engaged = not np.isnan(engaged).any()
         distance = np.hypot(x[:, 0] - final[0], x[:, 1] - final[1])
-        in_ball = np.where(np.isnan(in_ball) & (distance <= ball), t, in_ball)
+        if not all_in_ball:
+            in_ball[np.isnan(in_ball) & (distance <= ball)] = t
+            all_in_ball = not np.isnan(in_ball).any()
         np.maximum(max_tau, np.abs(tau), out=max_tau)
         if prev_tau is not None:
             tv += np.abs(tau - prev_tau)

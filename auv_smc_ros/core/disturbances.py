@@ -3,6 +3,11 @@ Disturbances d = (d1, d2, d3) of eq. (2): cases (37)-(39), Remark 6's current, n
 
 Each disturbance is a callable ``d(t, x) -> ndarray (..., 3)`` of accelerations
 [m/s^2, m/s^2, rad/s^2], broadcasting over the state's leading axes. Instances are immutable.
+
+The plant calls :meth:`components` instead when a disturbance has it: it returns the three
+components separately (scalars when they do not depend on the state) and takes the cosine and
+sine of the heading, which the plant has already computed. That is the hot path of the Monte
+Carlo batch; the values are the same as those of ``d(t, x)``.
 """
 
 from dataclasses import dataclass
@@ -33,6 +38,14 @@ class DisturbanceCase(enum.Enum):
                               f'{[c.value for c in cls]}, got {value!r}') from None
 
 
+def _as_array(components: tuple, x: np.ndarray) -> np.ndarray:
+    """Stack ``(d1, d2, d3)`` into an array of shape ``x.shape[:-1] + (3,)``."""
+    d = np.empty(np.shape(x)[:-1] + (3,))
+    for i, component in enumerate(components):
+        d[..., i] = component
+    return d
+
+
 @dataclass(frozen=True)
 class OceanCurrent:
     """
@@ -59,13 +72,15 @@ class OceanCurrent:
         angle = np.deg2rad(direction_deg)
         return cls(magnitude * np.cos(angle), magnitude * np.sin(angle))
 
+    def components(self, t: float, x: np.ndarray, cos_psi, sin_psi) -> tuple:
+        """Return R(psi) nu_C, eq. (40), as ``(d1, d2, d3)`` given cos and sin of psi."""
+        return (cos_psi * self.v_north + sin_psi * self.v_east,
+                -sin_psi * self.v_north + cos_psi * self.v_east, 0.0)
+
     def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
         """Return R(psi) nu_C, eq. (40)."""
         psi = x[..., 2]
-        c, s = np.cos(psi), np.sin(psi)
-        return np.stack((c * self.v_north + s * self.v_east,
-                         -s * self.v_north + c * self.v_east,
-                         np.zeros_like(psi)), axis=-1)
+        return _as_array(self.components(t, x, np.cos(psi), np.sin(psi)), x)
 
 
 @dataclass(frozen=True)
@@ -74,11 +89,14 @@ class Sinusoidal:
 
     amplitude: float = 0.1
 
+    def components(self, t: float, x: np.ndarray, cos_psi=None, sin_psi=None) -> tuple:
+        """Return ``(d1, d2, d3)`` at time ``t`` [s] (scalars)."""
+        c, s = self.amplitude * np.cos(t), self.amplitude * np.sin(t)
+        return c, c, s
+
     def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
         """Return the disturbance at time ``t`` [s]."""
-        c, s = self.amplitude * np.cos(t), self.amplitude * np.sin(t)
-        ones = np.ones(np.shape(x)[:-1])
-        return np.stack((c * ones, c * ones, s * ones), axis=-1)
+        return _as_array(self.components(t, x), x)
 
 
 @dataclass(frozen=True)
@@ -89,10 +107,14 @@ class Pulse:
     t_on: float = 10.0
     t_off: float = 15.0
 
+    def components(self, t: float, x: np.ndarray, cos_psi=None, sin_psi=None) -> tuple:
+        """Return ``(d1, d2, d3)`` at time ``t`` [s] (scalars, u_s(0) = 1)."""
+        level = self.amplitude * (float(t >= self.t_on) - float(t >= self.t_off))
+        return level, level, level
+
     def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
         """Return the disturbance at time ``t`` [s] (u_s(0) = 1)."""
-        level = self.amplitude * (float(t >= self.t_on) - float(t >= self.t_off))
-        return np.full(np.shape(x)[:-1] + (3,), level)
+        return _as_array(self.components(t, x), x)
 
 
 @dataclass(frozen=True)
@@ -100,6 +122,14 @@ class Sum:
     """Sum of several disturbances."""
 
     parts: tuple
+
+    def components(self, t: float, x: np.ndarray, cos_psi, sin_psi) -> tuple:
+        """Return the sum of the parts' (d1, d2, d3); every part must have this method."""
+        total = self.parts[0].components(t, x, cos_psi, sin_psi)
+        for part in self.parts[1:]:
+            d = part.components(t, x, cos_psi, sin_psi)
+            total = (total[0] + d[0], total[1] + d[1], total[2] + d[2])
+        return total
 
     def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
         """Return the sum of the parts."""

@@ -21,7 +21,7 @@ import enum
 from typing import NamedTuple
 
 from auv_smc_ros.core.errors import ConfigError
-from auv_smc_ros.core.geometry import error_coordinates, error_rates
+from auv_smc_ros.core.geometry import columns, error_coordinates, error_rates, math_for
 from auv_smc_ros.core.vehicle import VehicleParams
 import numpy as np
 
@@ -178,13 +178,13 @@ class ControlOutput(NamedTuple):
     s2: np.ndarray      #: bearing sliding variable S2 (16) or S2_bar (46) [rad/s]
 
 
-def sat(s, phi: float):
+def sat(s, phi: float, m=np):
     """Saturate with the boundary layer of (36): clip(s / phi, -1, 1), replacing sign(s)."""
-    return np.clip(s / phi, -1.0, 1.0)
+    return m.clip(s / phi, -1.0, 1.0)
 
 
 def fbar(x: np.ndarray, e_safe, beta, e_dot, beta_dot, tau_u, vehicle: VehicleParams,
-         form: FbarForm = FbarForm.CHAIN):
+         form: FbarForm = FbarForm.CHAIN, cos_sin=None):
     """
     Drift term f_bar of beta_ddot = f_bar + g_bar tau_r + disturbance terms, eqs. (6)-(7).
 
@@ -200,6 +200,8 @@ def fbar(x: np.ndarray, e_safe, beta, e_dot, beta_dot, tau_u, vehicle: VehiclePa
         Model parameters.
     form : FbarForm
         :attr:`FbarForm.CHAIN` (exact, default) or :attr:`FbarForm.PAPER` (as printed).
+    cos_sin : (array_like, array_like), optional
+        ``(cos(beta), sin(beta))`` when the caller has them already.
 
     Returns
     -------
@@ -207,8 +209,11 @@ def fbar(x: np.ndarray, e_safe, beta, e_dot, beta_dot, tau_u, vehicle: VehiclePa
         f_bar [rad/s^2].
 
     """
-    u, v, r = x[..., 3], x[..., 4], x[..., 5]
-    cos_b, sin_b = np.cos(beta), np.sin(beta)
+    u, v, r = columns(x, 3, 4, 5)
+    if cos_sin is None:
+        m = math_for(x)
+        cos_sin = m.cos(beta), m.sin(beta)
+    cos_b, sin_b = cos_sin
     kinematic = (e_safe * beta_dot * (u * cos_b + v * sin_b)
                  - e_dot * (u * sin_b - v * cos_b)) / e_safe ** 2
     sway = vehicle.M2 * (vehicle.Y_v * v + vehicle.a2 * u * r)
@@ -231,13 +236,13 @@ def bearing_switching_gain(e_safe, config: ControllerConfig):
     return (config.D1 + config.D2) / e_safe ** power + config.D3
 
 
-def _yaw_law(x, e_safe, beta, e_dot, beta_dot, tau_u, slope, w2, phi, config):
+def _yaw_law(x, e_safe, beta, e_dot, beta_dot, tau_u, slope, w2, phi, config, cos_sin, m):
     """Yaw torque of (18)/(48) and the bearing surface S2 = beta_dot + slope * beta."""
     vehicle = config.vehicle
     s2 = beta_dot + slope * beta
     gain = bearing_switching_gain(e_safe, config) + w2
-    f = fbar(x, e_safe, beta, e_dot, beta_dot, tau_u, vehicle, config.fbar_form)
-    tau_r = (-f - slope * beta_dot - gain * sat(s2, phi)) / g_bar(vehicle)
+    f = fbar(x, e_safe, beta, e_dot, beta_dot, tau_u, vehicle, config.fbar_form, cos_sin)
+    tau_r = (-f - slope * beta_dot - gain * sat(s2, phi, m)) / g_bar(vehicle)
     return tau_r, s2
 
 
@@ -248,10 +253,10 @@ def lemma1_law(x: np.ndarray, config: ControllerConfig):
     sign() is replaced by the DP boundary layer sat(., phi) as everywhere else (Remark 5).
     Returns ``(tau_u, tau_r)``.
     """
-    vehicle, phi = config.vehicle, config.dp.phi
-    u, v, r = x[..., 3], x[..., 4], x[..., 5]
-    tau_u = -vehicle.X_u * u - vehicle.a1 * v * r - config.K1 / vehicle.M1 * sat(u, phi)
-    tau_r = -vehicle.N_r * r - vehicle.a3 * u * v - config.K2 / vehicle.M3 * sat(r, phi)
+    vehicle, phi, m = config.vehicle, config.dp.phi, math_for(x)
+    u, v, r = columns(x, 3, 4, 5)
+    tau_u = -vehicle.X_u * u - vehicle.a1 * v * r - config.K1 / vehicle.M1 * sat(u, phi, m)
+    tau_r = -vehicle.N_r * r - vehicle.a3 * u * v - config.K2 / vehicle.M3 * sat(r, phi, m)
     return tau_u, tau_r
 
 
@@ -279,26 +284,28 @@ def dp_control(x: np.ndarray, target: np.ndarray, eps: float,
     """
     x = np.asarray(x, dtype=float)
     target = np.asarray(target, dtype=float)
+    m = math_for(x) if target.ndim == 1 else np   # floats for one vehicle (geometry notes)
     vehicle, gains = config.vehicle, config.dp
     e, beta = error_coordinates(x, target)
     at_goal = e < config.lemma1_radius
-    e_safe = np.where(at_goal, 1.0, e)
-    e_dot, beta_dot = error_rates(x, e, beta, e_safe)
-    u, v, r = x[..., 3], x[..., 4], x[..., 5]
+    e_safe = m.where(at_goal, 1.0, e)
+    cos_sin = m.cos(beta), m.sin(beta)
+    e_dot, beta_dot = error_rates(x, e, beta, e_safe, cos_sin)
+    u, v, r = columns(x, 3, 4, 5)
     e_tilde = e - eps                                                # (14)
-    th = np.tanh(gains.k * e_tilde)
+    th = m.tanh(gains.k * e_tilde)
     s1 = u - gains.c1 * th                                           # (15)
     sech2 = 1.0 - th * th
     tau_u = (-vehicle.X_u * u - vehicle.a1 * v * r                   # (17), e != 0
              + (gains.c1 * gains.k * e_dot * sech2
-                - (config.D1 + gains.W1) * sat(s1, gains.phi)) / vehicle.M1)
+                - (config.D1 + gains.W1) * sat(s1, gains.phi, m)) / vehicle.M1)
     tau_r, s2 = _yaw_law(x, e_safe, beta, e_dot, beta_dot, tau_u, gains.c2, gains.W2,
-                         gains.phi, config)                          # (16), (18)
-    if np.any(at_goal):
+                         gains.phi, config, cos_sin, m)              # (16), (18)
+    if m.any(at_goal):
         tau_u0, tau_r0 = lemma1_law(x, config)
-        tau_u = np.where(at_goal, tau_u0, tau_u)
-        tau_r = np.where(at_goal, tau_r0, tau_r)
-    mode = np.where(at_goal, int(ControlMode.LEMMA1), int(ControlMode.DP))
+        tau_u = m.where(at_goal, tau_u0, tau_u)
+        tau_r = m.where(at_goal, tau_r0, tau_r)
+    mode = m.where(at_goal, int(ControlMode.LEMMA1), int(ControlMode.DP))
     return ControlOutput(tau_u, tau_r, mode, e, beta, s1, s2)
 
 
@@ -312,22 +319,24 @@ def waypoint_control(x: np.ndarray, target: np.ndarray,
     """
     x = np.asarray(x, dtype=float)
     target = np.asarray(target, dtype=float)
+    m = math_for(x) if target.ndim == 1 else np   # floats for one vehicle (geometry notes)
     vehicle, gains = config.vehicle, config.waypoint
     e, beta = error_coordinates(x, target)
     at_goal = e < config.lemma1_radius
-    e_safe = np.where(at_goal, 1.0, e)
-    e_dot, beta_dot = error_rates(x, e, beta, e_safe)
-    u, v, r = x[..., 3], x[..., 4], x[..., 5]
+    e_safe = m.where(at_goal, 1.0, e)
+    cos_sin = m.cos(beta), m.sin(beta)
+    e_dot, beta_dot = error_rates(x, e, beta, e_safe, cos_sin)
+    u, v, r = columns(x, 3, 4, 5)
     s1 = u - gains.u_d                                               # (45)
     tau_u = (-vehicle.X_u * u - vehicle.a1 * v * r
-             - (config.D1 + gains.W1) * sat(s1, gains.phi) / vehicle.M1)   # (47)
+             - (config.D1 + gains.W1) * sat(s1, gains.phi, m) / vehicle.M1)   # (47)
     tau_r, s2 = _yaw_law(x, e_safe, beta, e_dot, beta_dot, tau_u, gains.c, gains.W2,
-                         gains.phi, config)                          # (46), (48)
-    if np.any(at_goal):
+                         gains.phi, config, cos_sin, m)              # (46), (48)
+    if m.any(at_goal):
         tau_u0, tau_r0 = lemma1_law(x, config)
-        tau_u = np.where(at_goal, tau_u0, tau_u)
-        tau_r = np.where(at_goal, tau_r0, tau_r)
-    mode = np.where(at_goal, int(ControlMode.LEMMA1), int(ControlMode.WAYPOINT))
+        tau_u = m.where(at_goal, tau_u0, tau_u)
+        tau_r = m.where(at_goal, tau_r0, tau_r)
+    mode = m.where(at_goal, int(ControlMode.LEMMA1), int(ControlMode.WAYPOINT))
     return ControlOutput(tau_u, tau_r, mode, e, beta, s1, s2)
 
 

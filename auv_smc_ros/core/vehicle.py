@@ -225,13 +225,26 @@ def dynamics(t: float, x: np.ndarray, tau: np.ndarray, params: PlantParams) -> n
     u_dot = vp.M1 * (vp.X_u * u + vp.a1 * v * r + tau_u)
     v_dot = vp.M2 * (vp.Y_v * v + vp.a2 * u * r)
     r_dot = vp.M3 * (vp.N_r * r + vp.a3 * u * v + tau_r)
-    if params.disturbance is not None:
-        d = params.disturbance(t, x)
-        u_dot = u_dot + d[..., 0]
-        v_dot = v_dot + d[..., 1]
-        r_dot = r_dot + d[..., 2]
-    return stack_last((u * cos_psi - v * sin_psi, u * sin_psi + v * cos_psi, r,
-                       u_dot, v_dot, r_dot))
+    disturbance = params.disturbance
+    if disturbance is not None:
+        components = getattr(disturbance, 'components', None)
+        if components is not None:   # the built-in cases: no second cos/sin, no array
+            d1, d2, d3 = components(t, x, cos_psi, sin_psi)
+        else:
+            d = disturbance(t, x)
+            d1, d2, d3 = d[..., 0], d[..., 1], d[..., 2]
+        u_dot = u_dot + d1
+        v_dot = v_dot + d2
+        r_dot = r_dot + d3
+    columns = (u * cos_psi - v * sin_psi, u * sin_psi + v * cos_psi, r, u_dot, v_dot, r_dot)
+    if x.ndim == 1:
+        return stack_last(columns)
+    # N vehicles: fill the columns of an array laid out like x (the batch keeps x in column-major
+    # order, so every column is contiguous); cheaper than np.stack.
+    out = np.empty_like(x, shape=np.broadcast_shapes(x.shape, np.shape(u_dot) + (STATE_SIZE,)))
+    for i, column in enumerate(columns):
+        out[..., i] = column
+    return out
 
 
 def kinetic_energy(x: np.ndarray, vehicle: VehicleParams) -> ArrayLike:

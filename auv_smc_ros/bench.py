@@ -1,0 +1,751 @@
+"""
+Benchmarks of issue 6: the core laws, the offline loop, the batch, the ROS pipeline, the recorder.
+
+``python -m auv_smc_ros bench [--quick] [--out bench/results.json] [--only NAME,...]`` prints one
+table (figure, value, unit, reference, ratio, target, met?) and writes the figures as JSON.
+The machines this runs on are shared and noisy, so every figure is measured in the same run as
+a reference figure and the table shows the ratio value / reference, which drifts less than the
+absolute value. The items (``--only`` names):
+
+``law``
+    microseconds per call of :func:`~auv_smc_ros.core.smc.dp_control` and
+    :func:`~auv_smc_ros.core.smc.waypoint_control` on one vehicle (median and p99 of many
+    individually timed calls), and their share of a 100 Hz period. Reference: one call of the
+    plant model :func:`~auv_smc_ros.core.vehicle.dynamics` on the same vehicle, timed the same
+    way. Target: under 20 us per call (median).
+``offline``
+    closed-loop steps per second of :func:`~auv_smc_ros.core.simulate.simulate` for one vehicle
+    (paper_waypoints, 1 ms RK4). Reference: the plant alone (RK4 with a constant command).
+``batch``
+    vehicle-steps per second of :func:`~auv_smc_ros.core.batch.simulate_batch` at N = 1, 100,
+    1000 and 10000 (paper_waypoints, +-20 % uncertainty, case 1 current), each in a subprocess
+    of its own, with the peak memory of the run (``ru_maxrss`` growth during the run).
+    Reference: the single-vehicle loop of ``offline``. Target: >= 3 million at N = 1000. Then a
+    500-run campaign of paper_waypoints (100 s at 1 ms, case 1, two workers); reference: the
+    same work done by the single-vehicle loop. Target: under 60 s. With ``--quick`` the campaign
+    simulates 10 s of the mission and the time is extrapolated to the 100 s (said in the row).
+``lockstep``
+    closed-loop control steps per second through the simulator, supervisor and controller nodes
+    (ros_waypoints, 20 s of sim time), with and without recording, for the EventsExecutor and
+    the SingleThreadedExecutor. Reference: a raw rclpy round trip on the same executor class
+    (node A publishes an Odometry, node B answers with a WrenchStamped, A waits for the answer;
+    two nodes, one Context). Targets: >= 2000 steps/s with recording, >= half the round trips.
+``realtime``
+    the nodes at 100 Hz for 60 s of wall time (``--quick``: 10 s), EventsExecutor: latency from
+    odometry publication to the matching command's arrival (median, p99, max) and missed
+    control periods. Reference: the raw round-trip time of ``lockstep`` (measured here again).
+    Targets: p99 < 2 ms, no missed period.
+``recorder``
+    messages per second written by :class:`~auv_smc_ros.bag.writer.McapBagWriter` alone (zstd
+    and none; bytes per message of each file), and sustained by a live
+    :class:`~auv_smc_ros.bag.recorder.Recorder` fed by a publisher that blasts Odometry in
+    bursts with reliable QoS, waiting for the recorder to catch up after each burst; the
+    messages in the file are counted (none may be lost). Reference: the writer alone.
+"""
+
+import argparse
+from dataclasses import dataclass, fields
+import datetime
+import json
+import math
+import os
+from pathlib import Path
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+#: The items in the order they run.
+ITEMS = ('law', 'offline', 'batch', 'lockstep', 'realtime', 'recorder')
+#: Default output file.
+DEFAULT_OUT = Path('bench') / 'results.json'
+#: A 100 Hz control period [s].
+PERIOD_100HZ = 0.01
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """How much work each item does (the full run, :meth:`quick`, or tiny sizes in tests)."""
+
+    law_calls: int = 20000
+    offline_seconds: float = 20.0          #: sim time of the 1 ms offline loop [s]
+    batch_sizes: tuple = (1, 100, 1000, 10000)
+    batch_vehicle_steps: int = 3_000_000   #: work per batch size (at least 200 steps)
+    batch_min_steps: int = 200
+    campaign_runs: int = 500
+    campaign_seconds: Optional[float] = None   #: None: the mission's 100 s
+    campaign_workers: int = 2
+    lockstep_seconds: float = 20.0
+    executors: tuple = ('events', 'single')
+    round_trips: int = 5000
+    realtime_seconds: float = 60.0
+    recorder_messages: int = 100000
+    recorder_live_messages: int = 20000
+    recorder_burst: int = 50
+
+    @classmethod
+    def quick(cls) -> 'Sizes':
+        """Return the sizes of ``--quick`` (about a minute)."""
+        return cls(law_calls=5000, offline_seconds=5.0, batch_vehicle_steps=600_000,
+                   batch_min_steps=50, campaign_seconds=10.0, lockstep_seconds=10.0,
+                   round_trips=2000, realtime_seconds=10.0, recorder_messages=20000,
+                   recorder_live_messages=5000)
+
+
+@dataclass
+class Figure:
+    """One row of the table."""
+
+    item: str
+    name: str
+    value: float
+    unit: str
+    reference: Optional[float] = None
+    reference_name: str = ''
+    target: str = ''
+    met: Optional[bool] = None
+    note: str = ''
+
+    @property
+    def ratio(self) -> Optional[float]:
+        """Return value / reference (None without a reference)."""
+        if self.reference is None or not self.reference or not math.isfinite(self.reference):
+            return None
+        return self.value / self.reference
+
+    def as_dict(self) -> dict:
+        """Return the row as JSON-ready data (the ratio included)."""
+        data = {f.name: getattr(self, f.name) for f in fields(self)}
+        data['ratio'] = self.ratio
+        return data
+
+
+def _percentiles(samples_s: Sequence[float]) -> Dict[str, float]:
+    values = np.asarray(samples_s, dtype=float) * 1e6
+    return {'median_us': float(np.median(values)), 'p99_us': float(np.percentile(values, 99)),
+            'max_us': float(values.max()), 'mean_us': float(values.mean())}
+
+
+def time_calls(call: Callable[[], object], count: int) -> Dict[str, float]:
+    """Time ``count`` calls one by one (perf_counter_ns); return median, p99, max, mean [us]."""
+    for _ in range(min(200, count)):
+        call()
+    clock = time.perf_counter_ns
+    samples = np.empty(count)
+    for i in range(count):
+        start = clock()
+        call()
+        samples[i] = clock() - start
+    return _percentiles(samples * 1e-9)
+
+
+# -- 1. control law cost ---------------------------------------------------------------------
+def bench_law(sizes: Sizes) -> Tuple[List[Figure], dict]:
+    """Microseconds per call of the two laws and of the plant model (reference)."""
+    from auv_smc_ros.core.scenario import load_scenario
+    from auv_smc_ros.core.smc import control_for_plan, dp_control, waypoint_control
+    from auv_smc_ros.core.vehicle import dynamics
+    scenario = load_scenario('ros_waypoints')
+    config, plant = scenario.controller, scenario.plant()
+    x = np.array([2.0, 0.3, 0.1, 0.45, 0.02, 0.01])
+    target = np.array([3.0, 0.0])
+    tau = np.array([5.0, 0.2])
+    plan = scenario.mission.waypoints
+    n = sizes.law_calls
+    # Interleave the timings so that a noisy phase of the machine affects all of them alike.
+    stats = {}
+    for name, call in (('dynamics', lambda: dynamics(0.0, x, tau, plant)),
+                       ('dp_control', lambda: dp_control(x, target, 0.5, config)),
+                       ('waypoint_control', lambda: waypoint_control(x, target, config)),
+                       ('control_for_plan', lambda: control_for_plan(x, plan, 0.5, config))):
+        stats[name] = time_calls(call, n)
+    ref = stats['dynamics']['median_us']
+    figures = []
+    for name in ('dp_control', 'waypoint_control'):
+        s = stats[name]
+        figures.append(Figure('law', f'{name} median', s['median_us'], 'us', ref,
+                              'dynamics() median', '< 20 us', s['median_us'] < 20.0))
+        figures.append(Figure('law', f'{name} p99', s['p99_us'], 'us',
+                              stats['dynamics']['p99_us'], 'dynamics() p99'))
+        figures.append(Figure('law', f'{name} share of 100 Hz period',
+                              100.0 * s['median_us'] * 1e-6 / PERIOD_100HZ, '%'))
+    s = stats['control_for_plan']
+    figures.append(Figure('law', 'control_for_plan (9-point plan) median', s['median_us'], 'us',
+                          ref, 'dynamics() median'))
+    return figures, {'calls': n, 'stats_us': stats, 'state': x.tolist(),
+                     'target': target.tolist()}
+
+
+# -- 2. offline simulation -------------------------------------------------------------------
+def _paper_waypoints(duration: float, **changes):
+    from auv_smc_ros.core.scenario import load_scenario
+    return load_scenario('paper_waypoints').with_overrides(duration=float(duration), **changes)
+
+
+def offline_rates(seconds: float) -> Dict[str, float]:
+    """Return steps/s of the closed loop and of the plant alone (1 ms RK4, one vehicle)."""
+    from auv_smc_ros.core.simulate import plant_step
+    scenario = _paper_waypoints(seconds)
+    steps = int(round(scenario.duration / scenario.control_period))
+    started = time.perf_counter()
+    scenario.run()
+    closed = steps / (time.perf_counter() - started)
+    plant, x, tau = scenario.plant(), np.array(scenario.initial_state, dtype=float), \
+        np.array([5.0, 0.1])
+    started = time.perf_counter()
+    for k in range(steps):
+        x = plant_step(k * scenario.control_period, x, tau, scenario.control_period, 1, plant)
+    plant_only = steps / (time.perf_counter() - started)
+    return {'closed_loop_steps_per_s': closed, 'plant_only_steps_per_s': plant_only,
+            'steps': steps}
+
+
+def bench_offline(sizes: Sizes) -> Tuple[List[Figure], dict]:
+    """RK4 closed-loop steps per second for one vehicle."""
+    rates = offline_rates(sizes.offline_seconds)
+    return [Figure('offline', 'simulate() closed loop, 1 vehicle, 1 ms RK4',
+                   rates['closed_loop_steps_per_s'], 'steps/s', rates['plant_only_steps_per_s'],
+                   'plant alone (RK4, constant command)')], rates
+
+
+# -- 3. batch and campaign -------------------------------------------------------------------
+def batch_worker(count: int, steps: int) -> dict:
+    """Time one batch of ``count`` vehicles over ``steps`` control steps (run in a subprocess)."""
+    import resource
+    from auv_smc_ros.core.batch import simulate_batch
+    scenario = _paper_waypoints(1.0, uncertainty=0.2, disturbance='case1')
+    scenario = scenario.with_overrides(duration=steps * scenario.control_period)
+    vehicles = [scenario.with_overrides(seed=s).true_vehicle() for s in range(count)]
+    disturbance = scenario.plant().disturbance
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    started = time.perf_counter()
+    simulate_batch(scenario.mission, scenario.controller, vehicles, disturbance,
+                   scenario.initial_state, scenario.duration, scenario.control_period,
+                   scenario.integration_step)
+    wall = time.perf_counter() - started
+    after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return {'n': count, 'steps': steps, 'wall_s': wall,
+            'vehicle_steps_per_s': count * steps / wall,
+            'peak_memory_mib': max(0, after - before) / 1024.0,
+            'maxrss_mib': after / 1024.0}
+
+
+def run_batch_subprocess(count: int, steps: int) -> dict:
+    """Run :func:`batch_worker` in a fresh interpreter (clean peak memory); return its dict."""
+    code = ('import json, sys; from auv_smc_ros.bench import batch_worker; '
+            f'print(json.dumps(batch_worker({int(count)}, {int(steps)})))')
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f'batch worker N={count} failed: {done.stderr.strip()[-500:]}')
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def campaign_time(sizes: Sizes) -> dict:
+    """Run the 500-run way-point campaign (one case) and return its wall time."""
+    from auv_smc_ros.analysis.campaign import CampaignConfig, run_campaign
+    from auv_smc_ros.core.disturbances import DisturbanceCase
+    from auv_smc_ros.core.scenario import load_scenario
+    base = load_scenario('paper_waypoints')
+    config = CampaignConfig(scenarios=(base,), cases=(DisturbanceCase.CASE1,),
+                            runs=sizes.campaign_runs, uncertainty=0.2,
+                            duration=sizes.campaign_seconds, workers=sizes.campaign_workers)
+    simulated = base.duration if sizes.campaign_seconds is None else sizes.campaign_seconds
+    started = time.perf_counter()
+    result = run_campaign(config)
+    wall = time.perf_counter() - started
+    scale = base.duration / simulated
+    return {'runs': sizes.campaign_runs, 'workers': sizes.campaign_workers,
+            'simulated_s': simulated, 'mission_s': base.duration, 'wall_s': wall,
+            'wall_full_mission_s': wall * scale, 'extrapolated': scale != 1.0,
+            'success_rate': result.cases[0].summary['success_rate'],
+            'vehicle_steps': int(sizes.campaign_runs * round(simulated / base.control_period)),
+            'control_period_s': base.control_period}
+
+
+def bench_batch(sizes: Sizes, single_rate: Optional[float] = None) -> Tuple[List[Figure], dict]:
+    """Vehicle-steps per second at several N, and the campaign; reference: the single loop."""
+    if single_rate is None:
+        single_rate = offline_rates(sizes.offline_seconds)['closed_loop_steps_per_s']
+    figures, runs = [], []
+    for count in sizes.batch_sizes:
+        steps = max(sizes.batch_min_steps, int(sizes.batch_vehicle_steps // count))
+        run = run_batch_subprocess(count, steps)
+        runs.append(run)
+        target = '>= 3e6' if count == 1000 else ''
+        met = run['vehicle_steps_per_s'] >= 3e6 if count == 1000 else None
+        figures.append(Figure('batch', f'batch N={count}', run['vehicle_steps_per_s'],
+                              'vehicle-steps/s', single_rate, 'simulate() 1 vehicle', target,
+                              met))
+        figures.append(Figure('batch', f'batch N={count} peak memory', run['peak_memory_mib'],
+                              'MiB'))
+    campaign = campaign_time(sizes)
+    serial = campaign['vehicle_steps'] / single_rate * (1.0 if not campaign['extrapolated']
+                                                        else campaign['mission_s']
+                                                        / campaign['simulated_s'])
+    note = ''
+    if campaign['extrapolated']:
+        note = (f'extrapolated from {campaign["simulated_s"]:g} s of the '
+                f'{campaign["mission_s"]:g} s mission')
+    figures.append(Figure('batch', f'campaign {campaign["runs"]} runs paper_waypoints case1 '
+                          f'({campaign["workers"]} workers)', campaign['wall_full_mission_s'],
+                          's', serial, 'single-vehicle loop, same work', '< 60 s',
+                          campaign['wall_full_mission_s'] < 60.0, note))
+    campaign['serial_estimate_s'] = serial
+    return figures, {'single_steps_per_s': single_rate, 'runs': runs, 'campaign': campaign}
+
+
+# -- 4. ROS lockstep -------------------------------------------------------------------------
+def ros_environment() -> None:
+    """Keep DDS on loopback and give this process a domain id if it has none."""
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ.setdefault('ROS_STATIC_PEERS', '')
+    if not os.environ.get('ROS_DOMAIN_ID'):
+        os.environ['ROS_DOMAIN_ID'] = str(61 + os.getpid() % 40)
+
+
+def make_executor(kind: str, context):
+    """Return the rclpy executor the harness uses for ``kind`` ('events' or 'single')."""
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    from rclpy.executors import SingleThreadedExecutor
+    return SingleThreadedExecutor(context=context)
+
+
+def _spin_until(executor, condition, timeout_s: float, what: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            raise RuntimeError(f'timed out waiting for {what}')
+        executor.spin_once(timeout_sec=0.01)
+
+
+def round_trip_rate(kind: str, count: int) -> Dict[str, float]:
+    """
+    Measure raw rclpy round trips per second on one executor class.
+
+    Node ``bench_ping`` publishes an Odometry, node ``bench_pong`` answers each with a
+    WrenchStamped, and the ping side spins until the answer has arrived before it publishes
+    the next one; both nodes are in one Context on one executor, with the QoS of the node graph.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from auv_smc_ros.nodes import qos
+    from auv_smc_ros.nodes.conversions import state_to_odometry
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry
+    ros_environment()
+    context = Context()
+    rclpy.init(context=context)
+    executor = None
+    nodes = []
+    try:
+        ping = Node('bench_ping', context=context)
+        pong = Node('bench_pong', context=context)
+        nodes = [ping, pong]
+        answered = [0]
+        odom_pub = ping.create_publisher(Odometry, 'bench_odom', qos.STREAM)
+        wrench_pub = pong.create_publisher(WrenchStamped, 'bench_wrench', qos.STREAM)
+        reply = WrenchStamped()
+
+        def on_odom(msg: Odometry) -> None:
+            reply.header.stamp = msg.header.stamp
+            wrench_pub.publish(reply)
+
+        def on_wrench(msg: WrenchStamped) -> None:
+            answered[0] += 1
+
+        pong.create_subscription(Odometry, 'bench_odom', on_odom, qos.STREAM)
+        ping.create_subscription(WrenchStamped, 'bench_wrench', on_wrench, qos.STREAM)
+        executor = make_executor(kind, context)
+        for node in nodes:
+            executor.add_node(node)
+        _spin_until(executor, lambda: odom_pub.get_subscription_count() >= 1
+                    and wrench_pub.get_subscription_count() >= 1, 15.0, 'discovery')
+        msg = state_to_odometry([1.0, 2.0, 0.1, 0.5, 0.0, 0.01], 0)
+
+        def trips(n: int) -> None:
+            for i in range(n):
+                want = answered[0] + 1
+                msg.header.stamp.nanosec = i % 1_000_000_000
+                odom_pub.publish(msg)
+                deadline = time.monotonic() + 5.0
+                while answered[0] < want:
+                    if time.monotonic() > deadline:
+                        raise RuntimeError('a round trip took more than 5 s')
+                    executor.spin_once(timeout_sec=1.0)
+
+        trips(min(200, count))
+        started = time.perf_counter()
+        trips(count)
+        wall = time.perf_counter() - started
+        return {'round_trips': count, 'wall_s': wall, 'round_trips_per_s': count / wall,
+                'round_trip_us': wall / count * 1e6}
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        context.try_shutdown()
+
+
+def lockstep_run(kind: str, seconds: float, bag: Optional[str]) -> dict:
+    """Run ros_waypoints in lockstep for ``seconds`` of sim time; return the rate and counts."""
+    from auv_smc_ros.core.scenario import load_scenario
+    from auv_smc_ros.harness import Harness
+    ros_environment()
+    scenario = load_scenario('ros_waypoints').with_overrides(duration=float(seconds))
+    with Harness(scenario, executor=kind, bag=bag, overwrite=True,
+                 stop_when_complete=False) as harness:
+        result = harness.run()
+    return {'executor': kind, 'recording': bag is not None, 'steps': result.steps,
+            'wall_s': result.wall_time_s, 'steps_per_s': result.steps_per_second,
+            'counts': dict(result.counts)}
+
+
+def bench_lockstep(sizes: Sizes) -> Tuple[List[Figure], dict]:
+    """Control steps per second through the nodes, against the raw round trip."""
+    figures, details = [], {}
+    with tempfile.TemporaryDirectory(prefix='auv_bench_') as tmp:
+        for kind in sizes.executors:
+            trip = round_trip_rate(kind, sizes.round_trips)
+            plain = lockstep_run(kind, sizes.lockstep_seconds, None)
+            recorded = lockstep_run(kind, sizes.lockstep_seconds,
+                                    os.path.join(tmp, f'lockstep_{kind}.mcap'))
+            rate = trip['round_trips_per_s']
+            details[kind] = {'round_trip': trip, 'plain': plain, 'recorded': recorded}
+            figures.append(Figure('lockstep', f'raw round trip ({kind})', rate, 'trips/s'))
+            figures.append(Figure('lockstep', f'lockstep, no bag ({kind})', plain['steps_per_s'],
+                                  'steps/s', rate, f'raw round trip ({kind})', '>= 0.5 x ref',
+                                  plain['steps_per_s'] >= 0.5 * rate))
+            figures.append(Figure('lockstep', f'lockstep, recording ({kind})',
+                                  recorded['steps_per_s'], 'steps/s', rate,
+                                  f'raw round trip ({kind})', '>= 2000, >= 0.5 x ref',
+                                  recorded['steps_per_s'] >= max(2000.0, 0.5 * rate)))
+    return figures, details
+
+
+# -- 5. ROS realtime -------------------------------------------------------------------------
+def realtime_run(seconds: float, kind: str = 'events') -> dict:
+    """Run ros_waypoints at 100 Hz for ``seconds`` of wall time; return latency and misses."""
+    from auv_smc_ros.core.scenario import load_scenario
+    from auv_smc_ros.harness import Harness
+    ros_environment()
+    scenario = load_scenario('ros_waypoints').with_overrides(duration=float(seconds))
+    with Harness(scenario, mode='realtime', executor=kind, stop_when_complete=False) as harness:
+        result = harness.run()
+    latencies = np.asarray(result.latencies_s, dtype=float)
+    return {'executor': kind, 'seconds': seconds, 'steps': result.steps,
+            'wall_s': result.wall_time_s, 'samples': int(latencies.size),
+            'latency_median_ms': float(np.median(latencies) * 1e3),
+            'latency_p99_ms': float(np.percentile(latencies, 99) * 1e3),
+            'latency_max_ms': float(latencies.max() * 1e3),
+            'missed_periods': int(result.missed_periods)}
+
+
+def bench_realtime(sizes: Sizes) -> Tuple[List[Figure], dict]:
+    """Command latency and missed periods at 100 Hz; reference: the raw round-trip time."""
+    kind = 'events'
+    trip = round_trip_rate(kind, sizes.round_trips)
+    run = realtime_run(sizes.realtime_seconds, kind)
+    ref_ms = trip['round_trip_us'] * 1e-3
+    label = f'raw round trip ({kind})'
+    secs = f'{sizes.realtime_seconds:g} s'
+    figures = [
+        Figure('realtime', f'latency median (100 Hz, {secs}, {kind})', run['latency_median_ms'],
+               'ms', ref_ms, label),
+        Figure('realtime', f'latency p99 (100 Hz, {secs}, {kind})', run['latency_p99_ms'], 'ms',
+               ref_ms, label, '< 2 ms', run['latency_p99_ms'] < 2.0),
+        Figure('realtime', f'latency max (100 Hz, {secs}, {kind})', run['latency_max_ms'], 'ms',
+               ref_ms, label),
+        Figure('realtime', f'missed periods (of {run["steps"]})', run['missed_periods'], '',
+               target='0', met=run['missed_periods'] == 0),
+    ]
+    return figures, {'round_trip': trip, 'run': run}
+
+
+# -- 6. recorder -----------------------------------------------------------------------------
+def _odometry_messages(count: int) -> List[bytes]:
+    """Return serialised odometry of the ros_waypoints trajectory (realistic for compression)."""
+    from auv_smc_ros.core.scenario import load_scenario
+    from auv_smc_ros.nodes.conversions import state_to_odometry
+    from rclpy.serialization import serialize_message
+    scenario = load_scenario('ros_waypoints')
+    steps = min(count, int(round(scenario.duration / scenario.control_period)) + 1)
+    trajectory = scenario.with_overrides(
+        duration=max(1, steps - 1) * scenario.control_period).run()
+    states = trajectory.state
+    period_ns = int(round(scenario.control_period * 1e9))
+    return [serialize_message(state_to_odometry(states[i % len(states)], i * period_ns))
+            for i in range(count)]
+
+
+def writer_rate(messages: Sequence[bytes], path: str, compression: str) -> dict:
+    """Write ``messages`` with McapBagWriter; return messages/s and bytes per message."""
+    from auv_smc_ros.bag.reader import bag_info
+    from auv_smc_ros.bag.writer import McapBagWriter
+    started = time.perf_counter()
+    writer = McapBagWriter(path, compression=compression, overwrite=True)
+    writer.add_topic('/odom', 'nav_msgs/msg/Odometry')
+    for i, data in enumerate(messages):
+        writer.write('/odom', data, i * 10_000_000)
+    writer.close()
+    wall = time.perf_counter() - started
+    size = os.path.getsize(path)
+    info = bag_info(path)
+    return {'compression': compression, 'messages': len(messages),
+            'in_file': info.message_count, 'wall_s': wall,
+            'messages_per_s': len(messages) / wall, 'bytes': size,
+            'bytes_per_message': size / len(messages),
+            'cdr_bytes_per_message': sum(len(m) for m in messages) / len(messages)}
+
+
+def live_recorder_rate(messages: Sequence[bytes], path: str, burst: int,
+                       kind: str = 'events') -> dict:
+    """
+    Blast Odometry at a live Recorder in bursts, waiting for it to catch up after each one.
+
+    The publisher is reliable keep-last with a history deeper than a burst, so a message is
+    only lost if the recorder drops it; the file's messages are counted afterwards.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from auv_smc_ros.bag.reader import bag_info
+    from auv_smc_ros.bag.recorder import Recorder
+    from nav_msgs.msg import Odometry
+    ros_environment()
+    topic = '/bench_blast'
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(100, 2 * burst),
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+    context = Context()
+    rclpy.init(context=context)
+    executor, nodes, recorder = None, [], None
+    try:
+        blaster = Node('bench_blaster', context=context)
+        sink = Node('bench_recorder', context=context)
+        nodes = [blaster, sink]
+        publisher = blaster.create_publisher(Odometry, topic, qos)
+        if os.path.exists(path):
+            os.remove(path)
+        recorder = Recorder(sink, path, [topic], qos_depth=max(100, 2 * burst),
+                            message_info=kind != 'events')
+        executor = make_executor(kind, context)
+        for node in nodes:
+            executor.add_node(node)
+        _spin_until(executor, lambda: topic in recorder.subscribed_topics
+                    and publisher.get_subscription_count() >= 1, 15.0, 'the recorder')
+
+        def recorded() -> int:
+            return recorder.counts.get(topic, 0)
+
+        published = 0
+        started = time.perf_counter()
+        for start in range(0, len(messages), burst):
+            for data in messages[start:start + burst]:
+                publisher.publish(data)
+                published += 1
+            _spin_until(executor, lambda: recorded() >= published, 10.0, 'the recorder to '
+                        f'catch up ({recorded()} of {published})')
+        wall = time.perf_counter() - started
+        count = recorded()
+        recorder.close()
+        info = bag_info(path)
+        in_file = info.message_count
+        return {'executor': kind, 'published': published, 'recorded': count,
+                'in_file': in_file, 'lost': published - in_file, 'wall_s': wall,
+                'messages_per_s': published / wall, 'burst': burst,
+                'bytes_per_message': os.path.getsize(path) / max(1, in_file)}
+    finally:
+        if recorder is not None:
+            recorder.close()
+        if executor is not None:
+            executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        context.try_shutdown()
+
+
+def bench_recorder(sizes: Sizes) -> Tuple[List[Figure], dict]:
+    """Writer-only throughput (zstd, none), live recorder throughput, bytes per message."""
+    messages = _odometry_messages(sizes.recorder_messages)
+    details = {}
+    with tempfile.TemporaryDirectory(prefix='auv_bench_') as tmp:
+        for compression in ('zstd', 'none'):
+            details[compression] = writer_rate(messages, os.path.join(tmp, f'w_{compression}'
+                                                                      '.mcap'), compression)
+        live = live_recorder_rate(messages[:sizes.recorder_live_messages],
+                                  os.path.join(tmp, 'live.mcap'), sizes.recorder_burst)
+    details['live'] = live
+    zstd, none = details['zstd'], details['none']
+    cdr = zstd['cdr_bytes_per_message']
+    figures = [
+        Figure('recorder', 'McapBagWriter alone, zstd', zstd['messages_per_s'], 'msg/s'),
+        Figure('recorder', 'McapBagWriter alone, none', none['messages_per_s'], 'msg/s',
+               zstd['messages_per_s'], 'writer alone, zstd'),
+        Figure('recorder', f'live Recorder, reliable ({live["executor"]})',
+               live['messages_per_s'], 'msg/s', zstd['messages_per_s'], 'writer alone, zstd',
+               'no message lost', live['lost'] == 0,
+               f'{live["in_file"]} of {live["published"]} in the file'),
+        Figure('recorder', 'bytes/message, zstd', zstd['bytes_per_message'], 'B', cdr,
+               'CDR message size'),
+        Figure('recorder', 'bytes/message, none', none['bytes_per_message'], 'B', cdr,
+               'CDR message size'),
+    ]
+    return figures, details
+
+
+# -- driver ----------------------------------------------------------------------------------
+def run_bench(only: Optional[Sequence[str]] = None, quick: bool = False,
+              sizes: Optional[Sizes] = None, progress=None) -> dict:
+    """
+    Run the items (all, or ``only``) and return the results (what ``results.json`` holds).
+
+    Parameters
+    ----------
+    only : sequence of str, optional
+        Names of :data:`ITEMS` to run.
+    quick : bool
+        Use :meth:`Sizes.quick` (ignored when ``sizes`` is given).
+    sizes : Sizes, optional
+        Explicit sizes (the tests use tiny ones).
+    progress : callable, optional
+        ``progress(text)`` before each item.
+
+    Returns
+    -------
+    dict
+        ``figures`` (the table rows, ratio included), ``details`` per item, and the set-up.
+
+    """
+    names = list(ITEMS if not only else only)
+    unknown = sorted(set(names) - set(ITEMS))
+    if unknown:
+        raise ValueError(f'unknown benchmark item(s) {unknown}; expected some of {list(ITEMS)}')
+    if sizes is None:
+        sizes = Sizes.quick() if quick else Sizes()
+    figures: List[Figure] = []
+    details: Dict[str, dict] = {}
+    timings: Dict[str, float] = {}
+    single_rate = None
+    for name in ITEMS:
+        if name not in names:
+            continue
+        if progress is not None:
+            progress(name)
+        started = time.perf_counter()
+        if name == 'batch':
+            rows, info = bench_batch(sizes, single_rate)
+        else:
+            rows, info = BENCHES[name](sizes)
+        if name == 'offline':
+            single_rate = info['closed_loop_steps_per_s']
+        figures.extend(rows)
+        details[name] = info
+        timings[name] = time.perf_counter() - started
+    return {
+        'command': 'python -m auv_smc_ros bench' + (' --quick' if quick else '')
+                   + (f' --only {",".join(names)}' if only else ''),
+        'quick': bool(quick),
+        'date': datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds'),
+        'machine': {'python': platform.python_version(), 'platform': platform.platform(),
+                    'cpus': os.cpu_count(), 'numpy': np.__version__,
+                    'rmw': os.environ.get('RMW_IMPLEMENTATION', '')},
+        'sizes': {f.name: getattr(sizes, f.name) for f in fields(sizes)},
+        'item_wall_s': timings,
+        'figures': [f.as_dict() for f in figures],
+        'details': details,
+    }
+
+
+BENCHES = {'law': bench_law, 'offline': bench_offline, 'lockstep': bench_lockstep,
+           'realtime': bench_realtime, 'recorder': bench_recorder}
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return ''
+    if isinstance(value, bool):
+        return 'yes' if value else 'NO'
+    value = float(value)
+    if not math.isfinite(value):
+        return str(value)
+    if value == 0:
+        return '0'
+    if abs(value) >= 1e5:
+        return f'{value:.3g}'
+    if abs(value) >= 100:
+        return f'{value:.0f}'
+    if abs(value) >= 1:
+        return f'{value:.3g}' if abs(value) < 10 else f'{value:.1f}'
+    return f'{value:.3g}'
+
+
+def format_table(results: dict) -> str:
+    """Format the figures as one markdown table (figure, value, unit, reference, ratio, ...)."""
+    header = ('figure', 'value', 'unit', 'reference', 'ratio', 'target', 'met?')
+    rows = []
+    for f in results['figures']:
+        name = f['name'] + (f' ({f["note"]})' if f.get('note') else '')
+        reference = ''
+        if f['reference'] is not None:
+            reference = f'{_fmt(f["reference"])} ({f["reference_name"]})'
+        ratio = '' if f['ratio'] is None else f'{f["ratio"]:.3g}'
+        rows.append((name, _fmt(f['value']), f['unit'], reference, ratio, f['target'],
+                     _fmt(f['met'])))
+    widths = [max(len(str(r[i])) for r in rows + [header]) for i in range(len(header))]
+
+    def line(cells) -> str:
+        return '| ' + ' | '.join(str(c).ljust(w) for c, w in zip(cells, widths)) + ' |'
+    out = [line(header), '|' + '|'.join('-' * (w + 2) for w in widths) + '|']
+    out.extend(line(r) for r in rows)
+    return '\n'.join(out)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Run the benchmarks, print the table and write the JSON file."""
+    only = [s.strip() for s in args.only.split(',') if s.strip()] if args.only else None
+    try:
+        results = run_bench(only, args.quick, progress=lambda name: print(
+            f'bench: {name} ...', file=sys.stderr, flush=True))
+    except ValueError as err:
+        print(f'error: {err}', file=sys.stderr)
+        return 2
+    print(format_table(results))
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=2) + '\n', encoding='utf-8')
+    print(f'wrote {out}', file=sys.stderr)
+    return 0
+
+
+def add_bench_command(subparsers) -> argparse.ArgumentParser:
+    """Register ``bench`` on the CLI's subparsers; return its parser."""
+    parser = subparsers.add_parser('bench', help='benchmarks of the core, the batch, the ROS '
+                                   'pipeline and the recorder (one table, JSON file)')
+    parser.add_argument('--quick', action='store_true',
+                        help='smaller sizes (about a minute); the campaign is extrapolated')
+    parser.add_argument('--out', default=str(DEFAULT_OUT), metavar='FILE.json',
+                        help=f'results file (default {DEFAULT_OUT})')
+    parser.add_argument('--only', metavar='NAME,...',
+                        help=f'run only these items: {",".join(ITEMS)}')
+    parser.set_defaults(func=cmd_bench)
+    return parser
+
+
+__all__ = ['add_bench_command', 'Figure', 'format_table', 'ITEMS', 'run_bench', 'Sizes']
+
+if __name__ == '__main__':
+    _parser = argparse.ArgumentParser(prog='python -m auv_smc_ros.bench')
+    _sub = _parser.add_subparsers(dest='command', required=True)
+    add_bench_command(_sub)
+    _args = _parser.parse_args(['bench'] + sys.argv[1:])
+    sys.exit(_args.func(_args))

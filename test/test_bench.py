@@ -1,0 +1,66 @@
+"""Smoke test of the benchmark code paths with tiny sizes: JSON structure and ratios, no timing."""
+
+import json
+
+from auv_smc_ros import bench
+import pytest
+
+TINY = bench.Sizes(law_calls=50, offline_seconds=0.05, batch_sizes=(1, 3),
+                   batch_vehicle_steps=30, batch_min_steps=10, campaign_runs=3,
+                   campaign_seconds=0.02, campaign_workers=1, lockstep_seconds=0.1,
+                   executors=('events',), round_trips=20, realtime_seconds=0.3,
+                   recorder_messages=60, recorder_live_messages=40, recorder_burst=10)
+
+ROW_KEYS = {'item', 'name', 'value', 'unit', 'reference', 'reference_name', 'target', 'met',
+            'note', 'ratio'}
+
+
+def _check_rows(results, items):
+    assert {row['item'] for row in results['figures']} == set(items)
+    for row in results['figures']:
+        assert set(row) == ROW_KEYS
+        if row['reference']:
+            assert row['ratio'] == pytest.approx(row['value'] / row['reference'])
+        else:
+            assert row['ratio'] is None
+        assert row['met'] in (None, True, False)
+
+
+def test_core_items_json_and_ratios(tmp_path):
+    results = bench.run_bench(['law', 'offline', 'batch'], sizes=TINY)
+    _check_rows(results, ['law', 'offline', 'batch'])
+    names = [row['name'] for row in results['figures']]
+    assert 'dp_control median' in names and 'waypoint_control median' in names
+    assert 'batch N=3' in names
+    single = results['details']['offline']['closed_loop_steps_per_s']
+    for row in results['figures']:
+        if row['name'].startswith('batch N=') and row['unit'] == 'vehicle-steps/s':
+            assert row['reference'] == single
+    campaign = results['details']['batch']['campaign']
+    assert campaign['extrapolated'] and campaign['runs'] == 3
+    text = json.dumps(results)
+    assert json.loads(text)['figures'] == results['figures']
+    table = bench.format_table(results)
+    assert table.splitlines()[0].split('|')[1].strip() == 'figure'
+    assert len(table.splitlines()) == len(results['figures']) + 2
+
+
+def test_ros_items_json_and_ratios():
+    results = bench.run_bench(['lockstep', 'realtime', 'recorder'], sizes=TINY)
+    _check_rows(results, ['lockstep', 'realtime', 'recorder'])
+    live = results['details']['recorder']['live']
+    assert live['lost'] == 0 and live['in_file'] == live['published'] == 40
+    lockstep = results['details']['lockstep']['events']
+    assert lockstep['recorded']['steps'] > 0 and lockstep['recorded']['counts']
+    trip = lockstep['round_trip']['round_trips_per_s']
+    rows = {row['name']: row for row in results['figures']}
+    assert rows['lockstep, recording (events)']['reference'] == trip
+
+
+def test_unknown_item_and_cli(tmp_path, capsys):
+    with pytest.raises(ValueError, match='unknown benchmark item'):
+        bench.run_bench(['nope'], sizes=TINY)
+    from auv_smc_ros.cli import build_parser
+    args = build_parser().parse_args(['bench', '--only', 'law', '--out',
+                                      str(tmp_path / 'r.json')])
+    assert args.only == 'law' and not args.quick
