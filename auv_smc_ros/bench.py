@@ -74,8 +74,9 @@ class Sizes:
     law_calls: int = 20000
     offline_seconds: float = 20.0          #: sim time of the 1 ms offline loop [s]
     batch_sizes: tuple = (1, 100, 1000, 10000)
-    batch_vehicle_steps: int = 3_000_000   #: work per batch size (at least 200 steps)
+    batch_vehicle_steps: int = 3_000_000   #: work per batch size, within the step limits below
     batch_min_steps: int = 200
+    batch_max_steps: int = 20000
     campaign_runs: int = 500
     campaign_seconds: Optional[float] = None   #: None: the mission's 100 s
     campaign_workers: int = 2
@@ -91,7 +92,8 @@ class Sizes:
     def quick(cls) -> 'Sizes':
         """Return the sizes of ``--quick`` (about a minute)."""
         return cls(law_calls=5000, offline_seconds=5.0, batch_vehicle_steps=600_000,
-                   batch_min_steps=50, campaign_seconds=10.0, lockstep_seconds=10.0,
+                   batch_min_steps=50, batch_max_steps=3000, campaign_seconds=10.0,
+                   lockstep_seconds=10.0,
                    round_trips=2000, realtime_seconds=10.0, recorder_messages=20000,
                    recorder_live_messages=5000)
 
@@ -273,7 +275,8 @@ def bench_batch(sizes: Sizes, single_rate: Optional[float] = None) -> Tuple[List
         single_rate = offline_rates(sizes.offline_seconds)['closed_loop_steps_per_s']
     figures, runs = [], []
     for count in sizes.batch_sizes:
-        steps = max(sizes.batch_min_steps, int(sizes.batch_vehicle_steps // count))
+        steps = min(sizes.batch_max_steps,
+                    max(sizes.batch_min_steps, int(sizes.batch_vehicle_steps // count)))
         run = run_batch_subprocess(count, steps)
         runs.append(run)
         target = '>= 3e6' if count == 1000 else ''

@@ -6,7 +6,8 @@ from auv_smc_ros import bench
 import pytest
 
 TINY = bench.Sizes(law_calls=50, offline_seconds=0.05, batch_sizes=(1, 3),
-                   batch_vehicle_steps=30, batch_min_steps=10, campaign_runs=3,
+                   batch_vehicle_steps=30, batch_min_steps=10, batch_max_steps=20,
+                   campaign_runs=3,
                    campaign_seconds=0.02, campaign_workers=1, lockstep_seconds=0.1,
                    executors=('events',), round_trips=20, realtime_seconds=0.3,
                    recorder_messages=60, recorder_live_messages=40, recorder_burst=10)
