@@ -11,6 +11,7 @@ campaign   Monte Carlo robustness study on the vectorised batch
 replay     replay an MCAP bag on ROS 2 topics (as ros2 bag play)
 rerun      re-run the controller on a bag and compare with the recorded commands
 recover    rewrite a damaged MCAP bag (killed recorder) as a complete, indexed one
+soak       long lockstep run with recording: every message in the bag, memory flat
 
 """
 
@@ -29,6 +30,7 @@ from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.metrics import trajectory_metrics
 from auv_smc_ros.core.scenario import load_scenario, Scenario
 from auv_smc_ros.core.smc import FbarForm
+from auv_smc_ros.soak import add_soak_command
 
 
 class CliError(RuntimeError):
@@ -241,6 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_replay_command(sub)
     add_rerun_command(sub)
     add_recover_command(sub)
+    add_soak_command(sub)
     return parser
 
 

@@ -33,11 +33,12 @@ from auv_smc_ros.bag.player import (  # noqa: E402
     open_bag, parse_remaps, PlaybackClock, PlayEngine, publisher_qos, remap_topic,
     schedule_offsets_ns, select_topics)
 from auv_smc_ros.bag.player_node import main  # noqa: E402
-from auv_smc_ros.bag.reader import deserialize, read_messages  # noqa: E402
+from auv_smc_ros.bag.reader import bag_info, deserialize, read_messages  # noqa: E402
 from auv_smc_ros.bag.recorder import Recorder  # noqa: E402
 from auv_smc_ros.bag.schema import qos_profiles_yaml, QosProfile  # noqa: E402
 from auv_smc_ros.bag.writer import McapBagWriter  # noqa: E402
 from geometry_msgs.msg import PoseStamped, WrenchStamped  # noqa: E402
+from mcap.reader import SeekingReader  # noqa: E402
 from mcap.writer import Writer as RawMcapWriter  # noqa: E402
 from nav_msgs.msg import Odometry, Path  # noqa: E402
 import pytest  # noqa: E402
@@ -264,7 +265,7 @@ def _spin_until(executor, condition, timeout=10.0):
     return False
 
 
-def replay(tmp_path, bag, topics, player_args, *, resume=True, timeout=30.0):
+def replay(tmp_path, bag, topics, player_args, *, resume=True, timeout=30.0, status=0):
     """
     Play ``bag`` with the player executable into a Recorder of ``topics``; return its bag.
 
@@ -308,7 +309,7 @@ def replay(tmp_path, bag, topics, player_args, *, resume=True, timeout=30.0):
         executor.shutdown()
         node.destroy_node()
         context.try_shutdown()
-    assert player.returncode == 0, output
+    assert player.returncode == status, output
     return out, output
 
 
@@ -380,19 +381,38 @@ def test_replay_with_topics_exclude_and_start_offset(tmp_path):
     assert len(got) == 26
 
 
-def test_truncated_bag_plays_up_to_the_damage(tmp_path):
+@pytest.mark.parametrize('chunking', ['chunk per message', 'one zstd chunk', 'one raw chunk'])
+def test_truncated_bag_plays_up_to_the_damage(tmp_path, chunking):
+    # Cut inside a chunk: with one chunk per message the complete chunks before the cut play;
+    # inside one big chunk the messages before the cut are decoded from the partial chunk
+    # (zstd block by block; uncompressed record by record).
     full = tmp_path / 'full.mcap'
-    with McapBagWriter(full, flush_period_s=0) as writer:  # a chunk per message
+    count = 60 if chunking == 'chunk per message' else 1000
+    options = {'chunk per message': {'flush_period_s': 0},
+               'one zstd chunk': {'flush_period_s': None, 'chunk_size': 10 ** 7},
+               'one raw chunk': {'flush_period_s': None, 'chunk_size': 10 ** 7,
+                                 'compression': 'none'}}[chunking]
+    with McapBagWriter(full, **options) as writer:
         writer.add_topic('/auv/odom', 'nav_msgs/msg/Odometry', qos_profiles_yaml([RELIABLE]))
-        for i in range(60):
-            writer.write('/auv/odom', serialize_message(_odom(i)), T0 + 20 * MS * i)
+        for i in range(count):
+            writer.write('/auv/odom', serialize_message(_odom(i)), T0 + 2 * MS * i)
+    assert (bag_info(full).chunk_count == 1) == (chunking != 'chunk per message')
+    data = full.read_bytes()
+    if chunking == 'chunk per message':
+        end = int(len(data) * 0.3)
+    else:
+        with open(full, 'rb') as stream:
+            (index,) = SeekingReader(stream).get_summary().chunk_indexes
+        end = index.chunk_start_offset + int(index.chunk_length * 0.6)
     cut = tmp_path / 'cut.mcap'
-    cut.write_bytes(full.read_bytes()[:int(full.stat().st_size * 0.3)])
+    cut.write_bytes(data[:end])
     readable = [m.data for m in read_messages(cut, recover=True)]
-    assert 20 < len(readable) < 60
-    out, output = replay(tmp_path, cut, ['/auv/odom'], ['--rate', '50'])
+    assert 0.2 * count < len(readable) < count
+    assert readable == [m.data for m in read_messages(full)][:len(readable)]
+    rate = '50' if chunking == 'chunk per message' else '1'   # 2 ms apart: no overrun
+    out, output = replay(tmp_path, cut, ['/auv/odom'], ['--rate', rate], status=1)
     assert [m.data for m in read_messages(out)] == readable
-    assert 'truncated' in output
+    assert f'truncated (no footer): played the {len(readable)} messages' in output
 
 
 def test_pause_and_toggle_services_hold_the_playback(tmp_path):

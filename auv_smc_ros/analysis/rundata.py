@@ -270,7 +270,9 @@ def _from_bag(path: Path, waypoints, namespace: Optional[str],
     wanted = None if namespace is None else _normalize_namespace(namespace)
     found: Dict[str, Dict[str, list]] = {}
     try:
-        for message in read_messages(path, recover=True):
+        # A truncated bag is refused (one line naming the damage and the recover command):
+        # plotting part of a run as if it were the whole run would mislead.
+        for message in read_messages(path):
             space, name = _split_topic(message.topic)
             if name not in _TOPIC_TYPES or (wanted is not None and space != wanted):
                 continue

@@ -27,8 +27,8 @@ from typing import Callable, Dict, Iterable, Iterator, List, Mapping, Optional, 
 
 from auv_smc_ros.bag.errors import BagError, BagFormatError
 from auv_smc_ros.bag.reader import (
-    _check_profile, _check_start, _DECODE_ERRORS, _first_line, _is_complete, _open, bag_info,
-    BagMessage, message_class, read_messages)
+    _check_start, _first_line, _is_complete, _open, bag_info, BagMessage, message_class,
+    read_messages)
 from auv_smc_ros.bag.schema import parse_qos_profiles_yaml, QosProfile
 
 __all__ = [
@@ -134,25 +134,13 @@ def _bag_files(path: Path) -> List[Path]:
 
 def _scan_damaged(path: Path) -> Tuple[Dict[str, PlayTopic], int, int, Dict[str, dict]]:
     """Read a file without footer linearly: its channels, counts and time range."""
-    from mcap.records import Channel, Footer, Message, Metadata, Schema
-    from mcap.stream_reader import StreamReader
+    from auv_smc_ros.bag.reader import scan_records
+    from mcap.records import Channel, Message, Metadata, Schema
 
     schemas, channels, counts, metadata = {}, {}, {}, {}
     start, end = None, None
     with _open(path) as stream:
-        _check_start(stream, path)
-        records = StreamReader(stream).records
-        first = True
-        while True:
-            try:
-                record = next(records)
-            except StopIteration:
-                break
-            except _DECODE_ERRORS:
-                break  # the incomplete tail
-            if first:
-                first = False
-                _check_profile(getattr(record, 'profile', ''), path)
+        for record in scan_records(stream, path):
             if isinstance(record, Schema):
                 schemas[record.id] = record
             elif isinstance(record, Channel):
@@ -163,8 +151,6 @@ def _scan_damaged(path: Path) -> Tuple[Dict[str, PlayTopic], int, int, Dict[str,
                 end = record.log_time if end is None else max(end, record.log_time)
             elif isinstance(record, Metadata):
                 metadata[record.name] = dict(record.metadata)
-            elif isinstance(record, Footer):
-                break
     topics = {}
     for channel_id, channel in channels.items():
         schema = schemas.get(channel.schema_id)

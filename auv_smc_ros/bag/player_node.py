@@ -12,7 +12,10 @@ Services of the node ``player`` (std_srvs/Trigger): ``~/pause``, ``~/resume``,
 ``~/toggle_paused``. The executable ends when the bag has been played (never with ``--loop``),
 after waiting up to ``--ack-timeout`` seconds for reliable subscribers to acknowledge.
 
-Exit status: 0 played, 1 the bag cannot be played (one line on stderr), 2 wrong options.
+Exit status: 0 played, 1 the bag cannot be played (one line on stderr), 2 wrong options. A
+truncated file (no footer: a killed recorder's, or cut short) is played up to its damage, then
+the exit status is 1 with one line naming the damage (``python -m auv_smc_ros recover`` rewrites
+such a file complete).
 """
 
 import argparse
@@ -286,7 +289,8 @@ def play(args: argparse.Namespace, ros_args: Optional[List[str]] = None,
     Returns
     -------
     int
-        0 when played, 1 if the bag cannot be played.
+        0 when played, 1 if the bag cannot be played or is truncated (played up to the
+        damage).
 
     """
     from auv_smc_ros.bag.errors import BagError
@@ -296,9 +300,6 @@ def play(args: argparse.Namespace, ros_args: Optional[List[str]] = None,
     except BagError as error:
         print(f'{prog}: error: {error}', file=sys.stderr)
         return 1
-    for damaged in source.damaged:
-        print(f'{prog}: warning: {damaged} is truncated (no footer); playing its complete '
-              'records', file=sys.stderr)
 
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     import rclpy
@@ -333,6 +334,13 @@ def play(args: argparse.Namespace, ros_args: Optional[List[str]] = None,
             node.engine.join(timeout=1.0)
             node.destroy_node()
         rclpy.try_shutdown()
+    if status == 0 and source.damaged:
+        played = node.engine.published if node is not None else 0
+        names = ', '.join(str(path) for path in source.damaged)
+        print(f'{prog}: error: {names} is truncated (no footer): played the {played} messages '
+              'before the damage; python -m auv_smc_ros recover rewrites it complete',
+              file=sys.stderr)
+        status = 1
     return status
 
 

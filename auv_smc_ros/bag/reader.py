@@ -131,8 +131,8 @@ def _open_reader(stream: io.BufferedReader, path: Path) -> SeekingReader:
     _check_start(stream, path)
     if not _is_complete(stream):
         raise BagFormatError(
-            f'{path}: truncated MCAP file (no footer; was the recorder killed?); '
-            'read_messages(..., recover=True) reads its complete chunks')
+            f'{path}: truncated MCAP file (no footer: was the recorder killed?); '
+            f'python -m auv_smc_ros recover {path} rewrites it complete')
     try:
         reader = SeekingReader(stream)
         _check_profile(reader.get_header().profile, path)

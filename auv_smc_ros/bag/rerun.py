@@ -23,7 +23,7 @@ bag's MCAP metadata record ``auv_smc_ros`` whose key ``scenario_yaml`` holds the
 radius.
 
 Exit status: 0 every command within ``--tolerance``, 1 some above, 2 the bag or the options
-cannot be used (one line on stderr).
+cannot be used (one line on stderr; a truncated bag is refused: ``recover`` it first).
 """
 
 import argparse
@@ -345,6 +345,11 @@ def rerun(path, controller: Optional[ControllerSource] = None, *, namespace: Opt
     import numpy as np
 
     source = open_bag(path)
+    if source.damaged:
+        # Comparing part of a run as if it were all of it would hide the loss: refuse.
+        raise RerunError(f'{source.damaged[0]}: truncated MCAP file (no footer: was the '
+                         f'recorder killed?); python -m auv_smc_ros recover '
+                         f'{source.damaged[0]} rewrites it complete')
     chosen, topics = find_topics(source.topics, namespace)
     if controller is None:
         controller = controller_source(metadata=source.metadata, bag_name=str(path),
@@ -373,8 +378,6 @@ def rerun(path, controller: Optional[ControllerSource] = None, *, namespace: Opt
         raise RerunError(f'{path}: {topics[WRENCH]} has no message: nothing to compare with')
     if duplicates:
         notes.append(f'{duplicates} odometry stamp(s) recorded more than once (the last used)')
-    if source.damaged:
-        notes.append('truncated bag: compared the readable part')
     empty = np.zeros((0, 2))
     max_diff = [0.0, 0.0]
     worst = [(-1, 0), (-1, 0)]
