@@ -10,6 +10,7 @@ plot       the paper's figures of a run (bag or trajectory CSV)
 campaign   Monte Carlo robustness study on the vectorised batch
 replay     replay an MCAP bag on ROS 2 topics (as ros2 bag play)
 rerun      re-run the controller on a bag and compare with the recorded commands
+bench      benchmarks of the core, the batch, the ROS pipeline and the recorder
 recover    rewrite a damaged MCAP bag (killed recorder) as a complete, indexed one
 soak       long lockstep run with recording: every message in the bag, memory flat
 
@@ -26,6 +27,7 @@ from auv_smc_ros.analysis.plots import add_plot_command
 from auv_smc_ros.bag.player_node import add_replay_command
 from auv_smc_ros.bag.recover import add_recover_command
 from auv_smc_ros.bag.rerun import add_rerun_command
+from auv_smc_ros.bench import add_bench_command
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.metrics import trajectory_metrics
 from auv_smc_ros.core.scenario import load_scenario, Scenario
@@ -243,6 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_replay_command(sub)
     add_rerun_command(sub)
     add_recover_command(sub)
+    add_bench_command(sub)
     add_soak_command(sub)
     return parser
 
