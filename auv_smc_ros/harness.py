@@ -46,6 +46,14 @@ RECORDED_TOPICS = ('odom', 'wrench_cmd', 'plan', 'waypoints', 'goal_pose', 'mark
                    '/diagnostics')
 
 
+#: /clock period in lockstep [s of sim time]: the nodes' clocks (timers, odometry timeout) need
+#: no more, and the recorder and the metrics take the sim time from the messages' stamps.
+LOCKSTEP_CLOCK_PERIOD = 0.1
+
+#: What the metrics are computed from.
+_MONITORED = ('odom', 'wrench_cmd', 'plan')
+
+
 class HarnessError(RuntimeError):
     """The harness could not start or the run stalled."""
 
@@ -94,13 +102,15 @@ class HarnessResult:
 
 class _Monitor(Node):
     """
-    Raw subscriptions to odom, wrench_cmd and plan; deserialised after the run.
+    What went over ``odom``, ``wrench_cmd`` and ``plan``, kept raw and deserialised after the run.
 
-    With ``keep=False`` only the counts and the last message of each topic are kept (constant
-    memory for long runs).
+    Without a recorder it has raw subscriptions of its own; with one it is a tap on the
+    recorder's subscriptions (:meth:`take`), so the messages are not delivered twice. With
+    ``keep=False`` only the counts and the last message of each topic are kept (constant memory
+    for long runs).
     """
 
-    def __init__(self, keep: bool = True, **kwargs) -> None:
+    def __init__(self, keep: bool = True, subscribe: bool = True, **kwargs) -> None:
         super().__init__('harness_monitor', **kwargs)
         from auv_smc_ros.nodes import qos
         self.keep = keep
@@ -108,10 +118,19 @@ class _Monitor(Node):
         self.odom: List[bytes] = []
         self.wrench: List[bytes] = []
         self.plan: List[bytes] = []
-        self.create_subscription(Odometry, 'odom', self.on_odom, qos.STREAM, raw=True)
-        self.create_subscription(WrenchStamped, 'wrench_cmd', self.on_wrench, qos.STREAM,
-                                 raw=True)
-        self.create_subscription(Path, 'plan', self.on_plan, qos.LATCHED, raw=True)
+        self._lists = {'odom': self.odom, 'wrench_cmd': self.wrench, 'plan': self.plan}
+        self._names = {self.resolve_topic_name(name): name for name in self._lists}
+        if subscribe:
+            self.create_subscription(Odometry, 'odom', self.on_odom, qos.STREAM, raw=True)
+            self.create_subscription(WrenchStamped, 'wrench_cmd', self.on_wrench, qos.STREAM,
+                                     raw=True)
+            self.create_subscription(Path, 'plan', self.on_plan, qos.LATCHED, raw=True)
+
+    def take(self, topic: str, data: bytes) -> None:
+        """Keep a message the recorder received on ``topic`` (a fully qualified name)."""
+        name = self._names.get(topic)
+        if name is not None:
+            self._keep(self._lists[name], data, name)
 
     def _keep(self, samples: List[bytes], data: bytes, name: str) -> None:
         self.received[name] += 1
@@ -263,6 +282,7 @@ class Harness:
             'integration_step': float(scenario.integration_step),
             'mode': self.mode.value, 'real_time_factor': self.real_time_factor,
             'duration': float(scenario.duration), 'publish_clock': True, 'autostart': False,
+            'clock_period': LOCKSTEP_CLOCK_PERIOD if lockstep else 0.0,
         })
         controller_params = controller_to_parameters(scenario.controller)
         controller_params.update({'final_radius': scenario.mission.final_radius,
@@ -280,17 +300,24 @@ class Harness:
         self.simulator = SimulatorNode(**self._node_kwargs(sim_params, sim_time=False))
         self.supervisor = SupervisorNode(**self._node_kwargs(supervisor_params))
         self.controller = ControllerNode(**self._node_kwargs(controller_params))
-        self.monitor = _Monitor(keep=self.keep_samples, **self._node_kwargs({}))
+        tap = self.bag is not None and set(_MONITORED) <= set(self.record_topics)
+        self._tapped = tap
+        self.monitor = _Monitor(keep=self.keep_samples, subscribe=not tap,
+                                **self._node_kwargs({}, sim_time=False))
         self.nodes = [self.simulator, self.supervisor, self.controller, self.monitor]
         if self.bag is not None:
             from auv_smc_ros.bag.recorder import Recorder
             if self.overwrite and os.path.isfile(self.bag):
                 os.remove(self.bag)
-            recorder_node = Node('recorder', **self._node_kwargs({}))
+            # Log times are the simulator's sim time (what /clock carries), read in-process.
+            recorder_node = Node('recorder', **self._node_kwargs({}, sim_time=False))
             self.nodes.append(recorder_node)
+            simulator = self.simulator
             self.recorder = Recorder(
                 recorder_node, self.bag, list(self.record_topics),
-                message_info=self.executor_kind is not ExecutorKind.EVENTS)
+                message_info=self.executor_kind is not ExecutorKind.EVENTS,
+                clock_ns=lambda: simulator.stamp_ns,
+                on_message=self.monitor.take if tap else None)
             add_metadata = getattr(self.recorder.writer, 'add_metadata', None)
             if add_metadata is not None:
                 add_metadata('auv_smc_ros', {
@@ -365,16 +392,19 @@ class Harness:
 
     def _graph_ready(self) -> bool:
         sim, ctl, sup = self.simulator, self.controller, self.supervisor
-        subscribers = 4 if self.recorder is None else 5
-        if sim.odom_pub.get_subscription_count() < subscribers - 1:   # sup, ctl, monitor
+        monitor = 0 if self._tapped else 1
+
+        def recorded(topic: str) -> int:
+            return int(self.recorder is not None and topic in self.record_topics)
+        if sim.odom_pub.get_subscription_count() < 2 + monitor + recorded('odom'):
             return False
-        if ctl.wrench_pub.get_subscription_count() < subscribers - 2:  # sim, monitor
+        if ctl.wrench_pub.get_subscription_count() < 1 + monitor + recorded('wrench_cmd'):
             return False
-        if sup.plan_pub.get_subscription_count() < subscribers - 2:    # ctl, monitor
+        if sup.plan_pub.get_subscription_count() < 1 + monitor + recorded('plan'):
             return False
         if self.recorder is not None:
             wanted = [self.recorder._node.resolve_topic_name(t) for t in self.record_topics
-                      if t in ('odom', 'wrench_cmd', 'plan')]
+                      if t in _MONITORED]
             if not set(wanted) <= set(self.recorder.subscribed_topics):
                 return False
         return True

@@ -91,6 +91,12 @@ class Recorder:
         Take the publisher's source timestamp from the message info as publish time (as
         rosbag2 does). rclpy's EventsExecutor (Jazzy) cannot call callbacks that take message
         info; with ``False`` the publish time is the log time.
+    clock_ns : callable, optional
+        Log time [ns] of a received message (default: the node clock, which follows /clock
+        under ``use_sim_time``). The harness passes the simulator's sim time, so the recorder
+        needs no /clock subscription of its own.
+    on_message : callable, optional
+        Called with (topic, data) after each message is written (the harness's metrics tap).
     on_error : callable, optional
         Called once, with the :class:`~auv_smc_ros.bag.errors.BagWriteError`, when writing
         fails and recording stops (on the executor's thread).
@@ -106,8 +112,12 @@ class Recorder:
                  chunk_size: int = DEFAULT_CHUNK_SIZE, compression: str = 'zstd',
                  flush_period_s: Optional[float] = 1.0, qos_depth: int = 100,
                  discovery_period_s: float = 0.1, message_info: bool = True,
-                 on_error: Optional[Callable[[BagError], None]] = None) -> None:
+                 on_error: Optional[Callable[[BagError], None]] = None,
+                 clock_ns: Optional[Callable[[], int]] = None,
+                 on_message: Optional[Callable[[str, bytes], None]] = None) -> None:
         self._node = node
+        self._clock_ns = clock_ns
+        self._on_message = on_message
         self._on_error = on_error
         self._error: Optional[BagError] = None
         self._message_info = bool(message_info)
@@ -256,9 +266,14 @@ class Recorder:
 
         # No default for info: rclpy passes the message info only to callbacks that cannot
         # be called with the message alone (Subscription.callback inspects the signature).
+        clock_ns = self._clock_ns or (lambda: clock.now().nanoseconds)
+        on_message = self._on_message
+
         def callback(data: bytes, info) -> None:
-            log_time = clock.now().nanoseconds
+            log_time = clock_ns()
             source = info.get('source_timestamp', 0) if isinstance(info, dict) else 0
+            if on_message is not None:
+                on_message(name, data)
             if writer.closed or self._error is not None:
                 return
             try:

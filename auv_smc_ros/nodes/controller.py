@@ -24,14 +24,16 @@ from auv_smc_ros.core.validation import (ActuatorLimits, command_for_plan, Odome
                                          validate_points)
 from auv_smc_ros.nodes import diagnostics, qos
 from auv_smc_ros.nodes.common import run_node, ThrottledLog
-from auv_smc_ros.nodes.conversions import (odometry_fields, odometry_to_state, path_to_points,
-                                           time_to_ns, wrench_command)
+from auv_smc_ros.nodes.conversions import (header_stamp_and_body, odometry_fields,
+                                           odometry_to_state, path_to_points, time_to_ns,
+                                           wrench_command)
 from auv_smc_ros.nodes.params import ParameterSet, ParamSpec
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from std_srvs.srv import SetBool
 
 _DESCRIPTIONS = {
@@ -144,7 +146,11 @@ class ControllerNode(Node):
         self.wrench_pub = self.create_publisher(WrenchStamped, 'wrench_cmd', qos.STREAM)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
         self.create_subscription(Odometry, 'odom', self.on_odom, qos.STREAM)
-        self.create_subscription(Path, 'plan', self.on_plan, qos.LATCHED)
+        # Raw, so that a plan equal to the last one but for its stamp (the supervisor sends
+        # one per odometry in lockstep) costs no deserialisation.
+        self._plan_body: Optional[bytes] = None
+        self._wrench = WrenchStamped()
+        self.create_subscription(Path, 'plan', self.on_plan_data, qos.LATCHED, raw=True)
         self.create_service(SetBool, '~/enable', self.on_enable)
         self.create_timer(0.1, self.check_timeout)
         self.get_logger().info('controller ready: odom + plan -> wrench_cmd')
@@ -154,7 +160,24 @@ class ControllerNode(Node):
         """Return the current validated settings."""
         return self.params.config
 
-    def on_plan(self, msg: Path) -> None:
+    def on_plan_data(self, data: bytes) -> None:
+        """Take a serialised plan; deserialise it only when more than its stamp changed."""
+        stamp_ns, body = header_stamp_and_body(data)
+        if stamp_ns is not None and body == self._plan_body:
+            self.plan_stamp_ns = stamp_ns
+            self._answer_pending()
+            return
+        self._plan_body = None
+        if self.on_plan(deserialize_message(data, Path)) and stamp_ns is not None:
+            self._plan_body = body
+
+    def _answer_pending(self) -> None:
+        if self.pending_odom is not None and self.settings.wait_for_plan:
+            if self.plan_stamp_ns >= time_to_ns(self.pending_odom.header.stamp):
+                odom, self.pending_odom = self.pending_odom, None
+                self.answer(odom)
+
+    def on_plan(self, msg: Path) -> bool:
         """Store the remaining way-points; answer a waiting odometry of the same stamp."""
         points = path_to_points(msg)
         rejection = validate_points(points, 'plan', allow_empty=True)
@@ -162,13 +185,11 @@ class ControllerNode(Node):
             self.rejected_plans += 1
             self._log.error('plan', f'plan refused ({rejection}); keeping the last good plan '
                             f'({len(self.plan)} point(s))')
-            return
+            return False
         self.plan = points
         self.plan_stamp_ns = time_to_ns(msg.header.stamp)
-        if self.pending_odom is not None and self.settings.wait_for_plan:
-            if self.plan_stamp_ns >= time_to_ns(self.pending_odom.header.stamp):
-                odom, self.pending_odom = self.pending_odom, None
-                self.answer(odom)
+        self._answer_pending()
+        return True
 
     def on_odom(self, msg: Odometry) -> None:
         """Answer odometry with a command (in lockstep, once its plan has arrived)."""
@@ -229,7 +250,8 @@ class ControllerNode(Node):
         else:
             out, tau_u, tau_r = None, 0.0, 0.0
         self.wrench_pub.publish(wrench_command(tau_u, tau_r, msg.header.stamp,
-                                               msg.child_frame_id or 'base_link_fsd'))
+                                               msg.child_frame_id or 'base_link_fsd',
+                                               out=self._wrench))
         self.commands += 1
         self.last_output = out
         self.last_tau = (tau_u, tau_r)

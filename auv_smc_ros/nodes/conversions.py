@@ -13,7 +13,8 @@ Conventions (ARCHITECTURE.md, "The node graph"):
 """
 
 import math
-from typing import Dict, Sequence, Tuple
+import struct
+from typing import Dict, Optional, Sequence, Tuple
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, WrenchStamped
@@ -48,11 +49,18 @@ def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
 
 
 def state_to_odometry(state: Sequence[float], stamp_ns: int, frame_id: str = WORLD_FRAME,
-                      child_frame_id: str = BODY_FRAME) -> Odometry:
-    """Build the ``odom`` message of a state ``[x, y, psi, u, v, r]``."""
+                      child_frame_id: str = BODY_FRAME,
+                      out: Optional[Odometry] = None) -> Odometry:
+    """
+    Build the ``odom`` message of a state ``[x, y, psi, u, v, r]``.
+
+    With ``out``, fill that message in place and return it (a publisher that sends a message
+    every step saves building the nested message objects each time; publish() copies it).
+    """
     x, y, psi, u, v, r = (float(s) for s in state)
-    msg = Odometry()
-    msg.header.stamp = ns_to_time(stamp_ns)
+    msg = Odometry() if out is None else out
+    ns = int(stamp_ns)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = ns // NS_PER_S, ns % NS_PER_S
     msg.header.frame_id = frame_id
     msg.child_frame_id = child_frame_id
     msg.pose.pose.position.x = x
@@ -82,10 +90,10 @@ def odometry_fields(msg: Odometry) -> Tuple[Dict[str, float], Tuple[float, float
     return fields, (q.x, q.y, q.z, q.w)
 
 
-def wrench_command(tau_u: float, tau_r: float, stamp: Time,
-                   frame_id: str = BODY_FRAME) -> WrenchStamped:
-    """Build a ``wrench_cmd``: force.x = tau_u [N], torque.z = tau_r [N m]."""
-    msg = WrenchStamped()
+def wrench_command(tau_u: float, tau_r: float, stamp: Time, frame_id: str = BODY_FRAME,
+                   out: Optional[WrenchStamped] = None) -> WrenchStamped:
+    """Build a ``wrench_cmd``: force.x = tau_u [N], torque.z = tau_r [N m] (into ``out``)."""
+    msg = WrenchStamped() if out is None else out
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
     msg.wrench.force.x = float(tau_u)
@@ -105,7 +113,10 @@ def points_to_path(points, stamp_ns: int = 0, frame_id: str = WORLD_FRAME) -> Pa
     msg.header.frame_id = frame_id
     for x, y in np.asarray(points, dtype=float).reshape(-1, 2):
         pose = PoseStamped()
-        pose.header = msg.header
+        # A header of its own (assigning msg.header would share one object with the Path).
+        pose.header.stamp.sec, pose.header.stamp.nanosec = msg.header.stamp.sec, \
+            msg.header.stamp.nanosec
+        pose.header.frame_id = frame_id
         pose.pose.position.x = float(x)
         pose.pose.position.y = float(y)
         pose.pose.orientation.w = 1.0
@@ -117,3 +128,31 @@ def path_to_points(msg: Path) -> np.ndarray:
     """Return the (n, 2) array of the (x, y) positions of a nav_msgs/Path."""
     return np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses],
                     dtype=float).reshape(-1, 2)
+
+
+#: Bytes of the CDR encapsulation header of a little-endian message.
+_CDR_LE = (0x00, 0x01)
+_STAMP = struct.Struct('<iI')
+
+
+def header_stamp_and_body(data: bytes) -> Tuple[Optional[int], bytes]:
+    """
+    Split a serialised message that starts with a std_msgs/Header into (stamp [ns], rest).
+
+    The CDR layout of such a message is fixed up to the stamp: a 4-byte encapsulation header,
+    then builtin_interfaces/Time (int32 sec, uint32 nanosec). ``rest`` is everything after the
+    stamp, so two messages that differ only in their stamp have equal ``rest``. Returns
+    ``(None, data)`` for anything but little-endian CDR.
+    """
+    if len(data) < 12 or (data[0], data[1]) != _CDR_LE:
+        return None, data
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    return sec * NS_PER_S + nanosec, data[12:]
+
+
+def with_header_stamp(data: bytes, stamp_ns: int) -> bytes:
+    """Return a copy of a serialised little-endian message with its header stamp replaced."""
+    if len(data) < 12 or (data[0], data[1]) != _CDR_LE:
+        raise ValueError('not a little-endian CDR message with a header')
+    ns = int(stamp_ns)
+    return data[:4] + _STAMP.pack(ns // NS_PER_S, ns % NS_PER_S) + data[12:]

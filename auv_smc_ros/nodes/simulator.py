@@ -78,6 +78,11 @@ class SimulatorSettings:
             raise ValueError(f'duration must be >= 0 (0: run until stopped), got '
                              f'{self.duration!r}')
         self.publish_clock = bool(values['publish_clock'])
+        self.clock_period = float(values['clock_period'])
+        if not math.isfinite(self.clock_period) or self.clock_period < 0:
+            raise ValueError(f'clock_period must be >= 0 (0: every step), got '
+                             f'{self.clock_period!r}')
+        self.clock_ns = int(round(self.clock_period * 1e9))
         self.autostart = bool(values['autostart'])
         self.frame_id = str(values['frame_id'])
         self.child_frame_id = str(values['child_frame_id'])
@@ -106,6 +111,8 @@ def simulator_specs() -> List[ParamSpec]:
         ParamSpec('duration', 0.0, 'stop stepping once sim time reaches this [s]; 0: never',
                   0.0, 1e9),
         ParamSpec('publish_clock', True, 'publish /clock (this node is the time source)'),
+        ParamSpec('clock_period', 0.0, 'publish /clock at most every clock_period of sim time '
+                  '[s] (as ros2 bag play --clock HZ); 0: with every odometry', 0.0, 3600.0),
         ParamSpec('autostart', True, 'start stepping at once (the harness starts it itself)'),
         ParamSpec('frame_id', WORLD_FRAME, 'world frame of the odometry pose (NED)'),
         ParamSpec('child_frame_id', BODY_FRAME, 'body frame of the odometry twist (FRD)'),
@@ -132,6 +139,10 @@ class SimulatorNode(Node):
         self._published_wall: Optional[float] = None
         self._answered = True
         self._timer = None
+        # Reused every step (publish() serialises at once): no per-step message building.
+        self._odom_msg = Odometry()
+        self._clock_msg = ClockMsg()
+        self._next_clock_ns: Optional[int] = None
         self.odom_pub = self.create_publisher(Odometry, 'odom', qos.STREAM)
         self.clock_pub = self.create_publisher(ClockMsg, '/clock', qos.CLOCK) \
             if settings.publish_clock else None
@@ -185,12 +196,15 @@ class SimulatorNode(Node):
         """Publish /clock and the odometry of the current state."""
         settings = self.settings
         stamp = ns_to_time(self.stamp_ns)
-        if self.clock_pub is not None:
-            self.clock_pub.publish(ClockMsg(clock=stamp))
+        if self.clock_pub is not None and (self._next_clock_ns is None
+                                           or self.stamp_ns >= self._next_clock_ns):
+            self._next_clock_ns = self.stamp_ns + settings.clock_ns
+            self._clock_msg.clock = stamp
+            self.clock_pub.publish(self._clock_msg)
         self._answered = False
         self._published_wall = time.perf_counter()
         self.odom_pub.publish(state_to_odometry(self.state, self.stamp_ns, settings.frame_id,
-                                                settings.child_frame_id))
+                                                settings.child_frame_id, out=self._odom_msg))
 
     def advance(self) -> None:
         """Integrate over one step with the held command; stop at ``duration``."""

@@ -29,13 +29,14 @@ from auv_smc_ros.nodes import diagnostics, qos
 from auv_smc_ros.nodes.common import run_node, ThrottledLog
 from auv_smc_ros.nodes.conversions import (ns_to_time, odometry_fields, odometry_to_state,
                                            path_to_points, points_to_path, time_to_ns,
-                                           WORLD_FRAME)
+                                           with_header_stamp, WORLD_FRAME)
 from auv_smc_ros.nodes.params import ParameterSet, ParamSpec
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rclpy.node import Node
+from rclpy.serialization import serialize_message
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -98,6 +99,8 @@ class SupervisorNode(Node):
         self._recovery_sub = None
         self._log = ThrottledLog(self.get_logger())
         self._next_diagnostics_ns = 0
+        self._plan_key = None
+        self._plan_data = b''
         self.plan_pub = self.create_publisher(Path, 'plan', qos.LATCHED)
         self.marker_pub = self.create_publisher(MarkerArray, 'markers', qos.LATCHED)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
@@ -271,7 +274,14 @@ class SupervisorNode(Node):
         """Publish the remaining way-points, current first (empty: no mission)."""
         stamp_ns = self.last_stamp_ns if stamp_ns is None else stamp_ns
         points = np.empty((0, 2)) if self.supervisor is None else self.supervisor.plan
-        self.plan_pub.publish(points_to_path(points, stamp_ns, self.settings.frame_id))
+        key = (points.tobytes(), self.settings.frame_id)
+        if key != self._plan_key:
+            # The poses (and their headers) change only with the plan; in lockstep the same plan
+            # goes out on every odometry, serialised once, with just the Path's stamp replaced.
+            self._plan_data = serialize_message(
+                points_to_path(points, stamp_ns, self.settings.frame_id))
+            self._plan_key = key
+        self.plan_pub.publish(with_header_stamp(self._plan_data, stamp_ns))
 
     def publish_diagnostics(self, stamp) -> None:
         """Report sigma and the mission's size."""
