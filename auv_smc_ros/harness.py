@@ -46,9 +46,11 @@ RECORDED_TOPICS = ('odom', 'wrench_cmd', 'plan', 'waypoints', 'goal_pose', 'mark
                    '/diagnostics')
 
 
-#: /clock period in lockstep [s of sim time]: the nodes' clocks (timers, odometry timeout) need
-#: no more, and the recorder and the metrics take the sim time from the messages' stamps.
-LOCKSTEP_CLOCK_PERIOD = 0.1
+#: /clock period of the harness's simulator [s of sim time]: the nodes' clocks (timers, the
+#: odometry timeout) need no more, and the recorder and the metrics take the sim time from the
+#: simulator and the messages' stamps. Fewer /clock callbacks per step: faster lockstep and
+#: lower command latency in real time.
+CLOCK_PERIOD = 0.1
 
 #: What the metrics are computed from.
 _MONITORED = ('odom', 'wrench_cmd', 'plan')
@@ -282,7 +284,7 @@ class Harness:
             'integration_step': float(scenario.integration_step),
             'mode': self.mode.value, 'real_time_factor': self.real_time_factor,
             'duration': float(scenario.duration), 'publish_clock': True, 'autostart': False,
-            'clock_period': LOCKSTEP_CLOCK_PERIOD if lockstep else 0.0,
+            'clock_period': CLOCK_PERIOD,
         })
         controller_params = controller_to_parameters(scenario.controller)
         controller_params.update({'final_radius': scenario.mission.final_radius,
