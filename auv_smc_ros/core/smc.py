@@ -260,6 +260,35 @@ def lemma1_law(x: np.ndarray, config: ControllerConfig):
     return tau_u, tau_r
 
 
+def _errors(x, target, config: ControllerConfig):
+    """
+    Return the state array, the math namespace and the error terms both laws start from.
+
+    The terms are e, beta (3), the Lemma-1 mask (e below its radius), e kept away from zero
+    for the divisions, (cos beta, sin beta), and e_dot, beta_dot (5).
+    """
+    x = np.asarray(x, dtype=float)
+    target = np.asarray(target, dtype=float)
+    m = math_for(x) if target.ndim == 1 else np   # floats for one vehicle (geometry notes)
+    e, beta = error_coordinates(x, target)
+    at_goal = e < config.lemma1_radius
+    e_safe = m.where(at_goal, 1.0, e)
+    cos_sin = m.cos(beta), m.sin(beta)
+    e_dot, beta_dot = error_rates(x, e, beta, e_safe, cos_sin)
+    return x, m, (e, beta, at_goal, e_safe, cos_sin, e_dot, beta_dot)
+
+
+def _with_lemma1(x, m, at_goal, mode: ControlMode, config: ControllerConfig, tau_u, tau_r,
+                 e, beta, s1, s2) -> ControlOutput:
+    """Take the Lemma-1 commands (9)-(10) where e is below its radius; build the output."""
+    if m.any(at_goal):
+        tau_u0, tau_r0 = lemma1_law(x, config)
+        tau_u = m.where(at_goal, tau_u0, tau_u)
+        tau_r = m.where(at_goal, tau_r0, tau_r)
+    modes = m.where(at_goal, int(ControlMode.LEMMA1), int(mode))
+    return ControlOutput(tau_u, tau_r, modes, e, beta, s1, s2)
+
+
 def dp_control(x: np.ndarray, target: np.ndarray, eps: float,
                config: ControllerConfig) -> ControlOutput:
     """
@@ -282,15 +311,8 @@ def dp_control(x: np.ndarray, target: np.ndarray, eps: float,
         Commands, mode (DP or LEMMA1), e, beta, S1 (15) and S2 (16).
 
     """
-    x = np.asarray(x, dtype=float)
-    target = np.asarray(target, dtype=float)
-    m = math_for(x) if target.ndim == 1 else np   # floats for one vehicle (geometry notes)
+    x, m, (e, beta, at_goal, e_safe, cos_sin, e_dot, beta_dot) = _errors(x, target, config)
     vehicle, gains = config.vehicle, config.dp
-    e, beta = error_coordinates(x, target)
-    at_goal = e < config.lemma1_radius
-    e_safe = m.where(at_goal, 1.0, e)
-    cos_sin = m.cos(beta), m.sin(beta)
-    e_dot, beta_dot = error_rates(x, e, beta, e_safe, cos_sin)
     u, v, r = columns(x, 3, 4, 5)
     e_tilde = e - eps                                                # (14)
     th = m.tanh(gains.k * e_tilde)
@@ -301,12 +323,8 @@ def dp_control(x: np.ndarray, target: np.ndarray, eps: float,
                 - (config.D1 + gains.W1) * sat(s1, gains.phi, m)) / vehicle.M1)
     tau_r, s2 = _yaw_law(x, e_safe, beta, e_dot, beta_dot, tau_u, gains.c2, gains.W2,
                          gains.phi, config, cos_sin, m)              # (16), (18)
-    if m.any(at_goal):
-        tau_u0, tau_r0 = lemma1_law(x, config)
-        tau_u = m.where(at_goal, tau_u0, tau_u)
-        tau_r = m.where(at_goal, tau_r0, tau_r)
-    mode = m.where(at_goal, int(ControlMode.LEMMA1), int(ControlMode.DP))
-    return ControlOutput(tau_u, tau_r, mode, e, beta, s1, s2)
+    return _with_lemma1(x, m, at_goal, ControlMode.DP, config,
+                        tau_u, tau_r, e, beta, s1, s2)
 
 
 def waypoint_control(x: np.ndarray, target: np.ndarray,
@@ -317,27 +335,16 @@ def waypoint_control(x: np.ndarray, target: np.ndarray,
     The law is used while the vehicle is outside the way-point's ball (e >= eps_i > 0); for
     safety the Lemma-1 branch is still taken below ``lemma1_radius``.
     """
-    x = np.asarray(x, dtype=float)
-    target = np.asarray(target, dtype=float)
-    m = math_for(x) if target.ndim == 1 else np   # floats for one vehicle (geometry notes)
+    x, m, (e, beta, at_goal, e_safe, cos_sin, e_dot, beta_dot) = _errors(x, target, config)
     vehicle, gains = config.vehicle, config.waypoint
-    e, beta = error_coordinates(x, target)
-    at_goal = e < config.lemma1_radius
-    e_safe = m.where(at_goal, 1.0, e)
-    cos_sin = m.cos(beta), m.sin(beta)
-    e_dot, beta_dot = error_rates(x, e, beta, e_safe, cos_sin)
     u, v, r = columns(x, 3, 4, 5)
     s1 = u - gains.u_d                                               # (45)
     tau_u = (-vehicle.X_u * u - vehicle.a1 * v * r
              - (config.D1 + gains.W1) * sat(s1, gains.phi, m) / vehicle.M1)   # (47)
     tau_r, s2 = _yaw_law(x, e_safe, beta, e_dot, beta_dot, tau_u, gains.c, gains.W2,
                          gains.phi, config, cos_sin, m)              # (46), (48)
-    if m.any(at_goal):
-        tau_u0, tau_r0 = lemma1_law(x, config)
-        tau_u = m.where(at_goal, tau_u0, tau_u)
-        tau_r = m.where(at_goal, tau_r0, tau_r)
-    mode = m.where(at_goal, int(ControlMode.LEMMA1), int(ControlMode.WAYPOINT))
-    return ControlOutput(tau_u, tau_r, mode, e, beta, s1, s2)
+    return _with_lemma1(x, m, at_goal, ControlMode.WAYPOINT, config,
+                        tau_u, tau_r, e, beta, s1, s2)
 
 
 def hold_output(x: np.ndarray) -> ControlOutput:
