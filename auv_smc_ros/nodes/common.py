@@ -6,6 +6,7 @@ import sys
 import time
 from typing import Callable, Dict, List, Optional
 
+from auv_smc_ros.nodes.conversions import odometry_fields, time_to_ns
 import rclpy
 from rclpy.exceptions import (InvalidParameterTypeException,
                               InvalidParameterValueException)
@@ -150,3 +151,18 @@ def run_node(name: str, description: str, make_node: Callable[[], Node],
             node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def check_odometry(node, gate, msg, max_stamp_jump: float):
+    """
+    Pass an ``odom`` message through an :class:`~auv_smc_ros.core.validation.OdometryGate`.
+
+    Returns ``(stamp_ns, rejection)``; a re-synchronisation of the stamps is logged on ``node``.
+    """
+    stamp_ns = time_to_ns(msg.header.stamp)
+    fields, quaternion = odometry_fields(msg)
+    gate.max_stamp_jump_s = max_stamp_jump
+    rejection = gate.check(fields, quaternion, stamp_ns)
+    if gate.resynchronised:
+        node.get_logger().warning(f'odometry stamps re-synchronised at {stamp_ns * 1e-9!r} s')
+    return stamp_ns, rejection

@@ -23,8 +23,8 @@ from auv_smc_ros.core.smc import ControllerConfig, ControlMode
 from auv_smc_ros.core.validation import (ActuatorLimits, command_for_plan, OdometryGate,
                                          validate_points)
 from auv_smc_ros.nodes import diagnostics, qos
-from auv_smc_ros.nodes.common import run_node, ThrottledLog
-from auv_smc_ros.nodes.conversions import (header_stamp_and_body, odometry_fields,
+from auv_smc_ros.nodes.common import check_odometry, run_node, ThrottledLog
+from auv_smc_ros.nodes.conversions import (header_stamp_and_body,
                                            odometry_to_state, path_to_points, time_to_ns,
                                            wrench_command)
 from auv_smc_ros.nodes.params import ParameterSet, ParamSpec
@@ -193,12 +193,7 @@ class ControllerNode(Node):
 
     def on_odom(self, msg: Odometry) -> None:
         """Answer odometry with a command (in lockstep, once its plan has arrived)."""
-        stamp_ns = time_to_ns(msg.header.stamp)
-        fields, quaternion = odometry_fields(msg)
-        self.gate.max_stamp_jump_s = self.settings.max_stamp_jump
-        rejection = self.gate.check(fields, quaternion, stamp_ns)
-        if self.gate.resynchronised:
-            self.get_logger().warning(f'odometry stamps re-synchronised at {stamp_ns * 1e-9!r} s')
+        stamp_ns, rejection = check_odometry(self, self.gate, msg, self.settings.max_stamp_jump)
         if rejection is not None:
             self.reject(msg, rejection)
             return

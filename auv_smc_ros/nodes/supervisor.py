@@ -26,8 +26,8 @@ from typing import Any, Dict, Optional
 from auv_smc_ros.core.validation import collapse_duplicates, OdometryGate
 from auv_smc_ros.core.waypoints import Mission, WaypointSupervisor
 from auv_smc_ros.nodes import diagnostics, qos
-from auv_smc_ros.nodes.common import run_node, ThrottledLog
-from auv_smc_ros.nodes.conversions import (ns_to_time, odometry_fields, odometry_to_state,
+from auv_smc_ros.nodes.common import check_odometry, run_node, ThrottledLog
+from auv_smc_ros.nodes.conversions import (ns_to_time, odometry_to_state,
                                            path_to_points, points_to_path, time_to_ns,
                                            with_header_stamp, WORLD_FRAME)
 from auv_smc_ros.nodes.params import ParameterSet, ParamSpec
@@ -240,12 +240,7 @@ class SupervisorNode(Node):
     # Odometry ------------------------------------------------------------------------------
     def on_odom(self, msg: Odometry) -> None:
         """Apply (42)-(43) for the measured position; publish the plan when it changed."""
-        stamp_ns = time_to_ns(msg.header.stamp)
-        fields, quaternion = odometry_fields(msg)
-        self.gate.max_stamp_jump_s = self.settings.max_stamp_jump
-        rejection = self.gate.check(fields, quaternion, stamp_ns)
-        if self.gate.resynchronised:
-            self.get_logger().warning(f'odometry stamps re-synchronised at {stamp_ns * 1e-9!r} s')
+        stamp_ns, rejection = check_odometry(self, self.gate, msg, self.settings.max_stamp_jump)
         if rejection is not None:
             # No sigma update and no plan: a lockstep controller answers it without one.
             self.rejected_odometry += 1
