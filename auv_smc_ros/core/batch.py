@@ -12,7 +12,6 @@ from dataclasses import dataclass, fields
 from typing import List, Optional, Sequence
 
 from auv_smc_ros.core.errors import ConfigError
-from auv_smc_ros.core.integrate import rk4_step
 from auv_smc_ros.core.metrics import BALL_TOLERANCE
 from auv_smc_ros.core.simulate import substeps
 from auv_smc_ros.core.smc import ControllerConfig, dp_control, waypoint_control
@@ -30,6 +29,100 @@ def stack_vehicles(vehicles: Sequence[VehicleParams]) -> VehicleParams:
         column = np.array([float(getattr(v, f.name)) for v in vehicles])
         values[f.name] = column if f.name != 'length' else float(column[0])
     return VehicleParams(**values)
+
+
+#: Relative margin of the squared-distance screens below. The exact tests use np.hypot (the
+#: laws' and compute_metrics' distance); hypot is within one ulp and the squared sum within a
+#: few, so a vehicle that passes the exact test always passes the screen (false positives only
+#: cost a call of the exact test).
+_SCREEN_MARGIN = 1e-6
+
+
+def _may_be_within(x: np.ndarray, cx, cy, radius: float, mask: np.ndarray, near: np.ndarray,
+                   a: np.ndarray, b: np.ndarray) -> bool:
+    """
+    Screen for ``mask & (hypot(x - cx, y - cy) <= radius)``: False means no vehicle passes.
+
+    np.hypot costs several times a multiply, and almost every sample nobody is inside, so a
+    squared distance against a slightly larger radius, computed into the scratch arrays
+    ``a``, ``b`` and ``near``, decides whether the exact test is needed at all.
+    """
+    np.subtract(x[:, 0], cx, out=a)
+    a *= a
+    np.subtract(x[:, 1], cy, out=b)
+    b *= b
+    a += b
+    np.less_equal(a, (radius * (1.0 + _SCREEN_MARGIN)) ** 2, out=near)
+    near &= mask
+    return bool(near.any())
+
+
+class _Legs:
+    """What depends on sigma only (targets, final-leg mask, the law to run), kept between steps."""
+
+    def __init__(self, mission: Mission) -> None:
+        self.mission = mission
+        self.last = mission.n - 1
+
+    def update(self, sigma: np.ndarray) -> None:
+        """Recompute for a new sigma (the fancy-index gather and reductions run only here)."""
+        # Column-major like the state, so that the laws' target[..., 0] is contiguous.
+        self.targets = np.asfortranarray(self.mission.waypoints[sigma])
+        self.final_leg = sigma >= self.last
+        self.active = ~self.final_leg            # advance_batch's ``sigma < last``
+        self.all_final = bool(self.final_leg.all())
+        self.none_final = not self.final_leg.any()
+
+    def may_advance(self, x: np.ndarray, near: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+        """
+        Tell whether :func:`advance_batch` could change sigma at state ``x``.
+
+        It changes nothing unless an active vehicle (sigma < n - 1; the last index absorbs) is
+        inside its current ball, which the screen rules out cheaply on most samples.
+        """
+        if self.all_final:
+            return False
+        return _may_be_within(x, self.targets[:, 0], self.targets[:, 1],
+                              self.mission.acceptance_radius, self.active, near, a, b)
+
+
+class _Rk4:
+    """
+    :func:`~auv_smc_ros.core.integrate.rk4_step` of the plant with preallocated stages.
+
+    The same floating point operations in the same order (multiplication and addition of two
+    operands commute exactly, so ``half * k1 + x`` is ``x + half * k1``), hence bit-identical
+    states; but the four stages are written by :func:`dynamics` into arrays kept from step to
+    step and ``x`` is updated in place, instead of some twenty temporaries per step.
+    """
+
+    def __init__(self, shape: tuple) -> None:
+        stages = [np.empty(shape, order='F') for _ in range(5)]
+        self.k1, self.k2, self.k3, self.k4, self.stage = stages
+
+    def step(self, t: float, x: np.ndarray, u: np.ndarray, dt: float,
+             plant: PlantParams) -> None:
+        """Advance ``x`` by one step ``dt`` with ``u`` held, in place."""
+        k1, k2, k3, k4, stage = self.k1, self.k2, self.k3, self.k4, self.stage
+        half = 0.5 * dt
+        dynamics(t, x, u, plant, out=k1)
+        np.multiply(half, k1, out=stage)
+        stage += x
+        dynamics(t + half, stage, u, plant, out=k2)
+        np.multiply(half, k2, out=stage)
+        stage += x
+        dynamics(t + half, stage, u, plant, out=k3)
+        np.multiply(dt, k3, out=stage)
+        stage += x
+        dynamics(t + dt, stage, u, plant, out=k4)
+        # x + (dt / 6) * (((k1 + 2 k2) + 2 k3) + k4)
+        k2 *= 2.0
+        k1 += k2
+        k3 *= 2.0
+        k1 += k3
+        k1 += k4
+        k1 *= dt / 6.0
+        x += k1
 
 
 @dataclass(frozen=True)
@@ -76,44 +169,55 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
     true = stack_vehicles(list(vehicles))
     count = len(vehicles)
     plant = PlantParams(true, disturbance)
-    # Column-major state: x[:, j] (what the laws and the plant read) is contiguous.
-    x = np.asfortranarray(np.broadcast_to(np.asarray(initial_state, dtype=float),
-                                          (count, STATE_SIZE)))
+    # Column-major state: x[:, j] (what the laws and the plant read) is contiguous. A copy of
+    # its own, as the RK4 below updates it in place.
+    x = np.array(np.broadcast_to(np.asarray(initial_state, dtype=float),
+                                 (count, STATE_SIZE)), order='F')
+    rk4 = _Rk4(x.shape)
     steps = int(round(duration / control_period))
     rows = steps + 1
     last = mission.n - 1
     final = mission.waypoints[-1]
     ball = mission.final_radius + BALL_TOLERANCE
     sigma = np.zeros(count, dtype=np.int64)
+    legs = _Legs(mission)
     switches = [[] for _ in range(count)]
     engaged = np.full(count, np.nan)
     in_ball = np.full(count, np.nan)
-    max_tau = np.zeros((count, 2))
-    tv = np.zeros((count, 2))
+    outside = np.ones(count, dtype=bool)        # time_to_ball still unknown (in_ball is NaN)
+    max_tau = np.zeros((count, 2), order='F')   # laid out like tau: same-layout ufuncs
+    tv = np.zeros((count, 2), order='F')
     energy = np.zeros(count)
-    prev_tau = None
     monotone = np.ones(count, dtype=bool)
     logs = None
     if record:
         logs = (np.empty((rows, count, STATE_SIZE)), np.empty((rows, count, 2)),
                 np.empty((rows, count), dtype=np.int64))
-    tau = np.zeros((count, 2))
-    all_engaged = all_in_ball = False
+    # Two command buffers used in turn, so the previous command is kept for the total variation
+    # without a copy; per-step scratch for the metrics.
+    tau, prev_tau = np.empty((count, 2), order='F'), np.empty((count, 2), order='F')
+    scratch2 = np.empty((count, 2), order='F')
+    scratch, scratch_b = np.empty(count), np.empty(count)
+    near = np.empty(count, dtype=bool)
     for k in range(rows):
         t = k * control_period
-        new_sigma = advance_batch(x[:, :2], sigma, mission)
-        changed = np.flatnonzero(new_sigma != sigma)
-        for i in changed:
-            switches[i].extend([t] * int(new_sigma[i] - sigma[i]))
-        monotone &= new_sigma >= sigma
-        sigma = new_sigma
-        targets = mission.waypoints[sigma]
-        final_leg = sigma >= last
-        tau = np.empty((count, 2), order='F')
-        if np.all(final_leg):
+        # advance_batch is the transition (43); the screen only skips the call when it would
+        # return sigma unchanged, which is almost every sample.
+        if k == 0 or legs.may_advance(x, near, scratch, scratch_b):
+            new_sigma = advance_batch(x[:, :2], sigma, mission)
+            changed = np.flatnonzero(new_sigma != sigma)
+            for i in changed:
+                switches[i].extend([t] * int(new_sigma[i] - sigma[i]))
+            monotone &= new_sigma >= sigma
+            sigma = new_sigma
+            # The targets, the final-leg mask and dp_engaged_time only change with sigma.
+            legs.update(sigma)
+            engaged[np.isnan(engaged) & legs.final_leg] = t
+        targets, final_leg = legs.targets, legs.final_leg
+        if legs.all_final:
             out = dp_control(x, targets, mission.final_radius, controller)
             tau[:, 0], tau[:, 1] = out.tau_u, out.tau_r
-        elif not np.any(final_leg):
+        elif legs.none_final:
             out = waypoint_control(x, targets, controller)
             tau[:, 0], tau[:, 1] = out.tau_u, out.tau_r
         else:
@@ -121,23 +225,32 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
             wp = waypoint_control(x, targets, controller)
             tau[:, 0] = np.where(final_leg, dp.tau_u, wp.tau_u)
             tau[:, 1] = np.where(final_leg, dp.tau_r, wp.tau_r)
-        if not all_engaged:
-            engaged[np.isnan(engaged) & final_leg] = t
-            all_engaged = not np.isnan(engaged).any()
-        distance = np.hypot(x[:, 0] - final[0], x[:, 1] - final[1])
-        if not all_in_ball:
-            in_ball[np.isnan(in_ball) & (distance <= ball)] = t
-            all_in_ball = not np.isnan(in_ball).any()
-        np.maximum(max_tau, np.abs(tau), out=max_tau)
-        if prev_tau is not None:
-            tv += np.abs(tau - prev_tau)
-        prev_tau = tau
-        energy += (tau[:, 0] ** 2 + tau[:, 1] ** 2) * control_period
+        if outside.any() and _may_be_within(x, final[0], final[1], ball, outside, near,
+                                            scratch, scratch_b):
+            # Some vehicle may have entered the final ball: the exact test of compute_metrics.
+            distance = np.hypot(x[:, 0] - final[0], x[:, 1] - final[1])
+            entered = outside & (distance <= ball)
+            in_ball[entered] = t
+            outside &= ~entered
+        # Command metrics with in-place ufuncs into preallocated buffers (same operations as
+        # compute_metrics: max |tau|, sum |tau_k - tau_k-1|, sum (tau_u^2 + tau_r^2) T_c).
+        np.abs(tau, out=scratch2)
+        np.maximum(max_tau, scratch2, out=max_tau)
+        if k > 0:
+            np.subtract(tau, prev_tau, out=scratch2)
+            np.abs(scratch2, out=scratch2)
+            tv += scratch2
+        np.square(tau[:, 0], out=scratch)
+        np.square(tau[:, 1], out=scratch_b)
+        scratch += scratch_b
+        scratch *= control_period
+        energy += scratch
         if logs is not None:
             logs[0][k], logs[1][k], logs[2][k] = x, tau, sigma
         if k < steps:
             for i in range(n_sub):
-                x = rk4_step(dynamics, t + i * h, x, tau, h, plant)
+                rk4.step(t + i * h, x, tau, h, plant)
+        tau, prev_tau = prev_tau, tau
     distance = np.hypot(x[:, 0] - final[0], x[:, 1] - final[1])
     speed = np.hypot(x[:, 3], x[:, 4])
     metrics = []

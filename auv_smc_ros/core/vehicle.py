@@ -191,7 +191,8 @@ class PlantParams:
     disturbance: Optional[Disturbance] = None
 
 
-def dynamics(t: float, x: np.ndarray, tau: np.ndarray, params: PlantParams) -> np.ndarray:
+def dynamics(t: float, x: np.ndarray, tau: np.ndarray, params: PlantParams,
+             out: Optional[np.ndarray] = None) -> np.ndarray:
     """
     Return the state derivative of the plant: the kinematics and kinetics of eqs. (1)-(2).
 
@@ -205,6 +206,9 @@ def dynamics(t: float, x: np.ndarray, tau: np.ndarray, params: PlantParams) -> n
         ``[tau_u, tau_r]`` [N, N m].
     params : PlantParams
         True plant parameters and disturbance.
+    out : ndarray, shape (..., 6), optional
+        N vehicles only: array to write the derivative into (the batch's RK4 stages); it must
+        not share memory with ``x`` or ``tau``. A new array when omitted.
 
     Returns
     -------
@@ -213,15 +217,12 @@ def dynamics(t: float, x: np.ndarray, tau: np.ndarray, params: PlantParams) -> n
 
     """
     vp = params.vehicle
-    if x.ndim == 1:
-        # One vehicle: plain floats are several times faster than numpy scalars.
-        _, _, psi, u, v, r = x.tolist()
-        tau_u, tau_r = float(tau[0]), float(tau[1])
-        cos_psi, sin_psi = math.cos(psi), math.sin(psi)
-    else:
-        psi, u, v, r = x[..., 2], x[..., 3], x[..., 4], x[..., 5]
-        tau_u, tau_r = tau[..., 0], tau[..., 1]
-        cos_psi, sin_psi = np.cos(psi), np.sin(psi)
+    if x.ndim > 1:
+        return _dynamics_batch(t, x, tau, params, out)
+    # One vehicle: plain floats are several times faster than numpy scalars.
+    _, _, psi, u, v, r = x.tolist()
+    tau_u, tau_r = float(tau[0]), float(tau[1])
+    cos_psi, sin_psi = math.cos(psi), math.sin(psi)
     u_dot = vp.M1 * (vp.X_u * u + vp.a1 * v * r + tau_u)
     v_dot = vp.M2 * (vp.Y_v * v + vp.a2 * u * r)
     r_dot = vp.M3 * (vp.N_r * r + vp.a3 * u * v + tau_r)
@@ -236,14 +237,73 @@ def dynamics(t: float, x: np.ndarray, tau: np.ndarray, params: PlantParams) -> n
         u_dot = u_dot + d1
         v_dot = v_dot + d2
         r_dot = r_dot + d3
-    columns = (u * cos_psi - v * sin_psi, u * sin_psi + v * cos_psi, r, u_dot, v_dot, r_dot)
-    if x.ndim == 1:
-        return stack_last(columns)
-    # N vehicles: fill the columns of an array laid out like x (the batch keeps x in column-major
-    # order, so every column is contiguous); cheaper than np.stack.
-    out = np.empty_like(x, shape=np.broadcast_shapes(x.shape, np.shape(u_dot) + (STATE_SIZE,)))
-    for i, column in enumerate(columns):
-        out[..., i] = column
+    return stack_last((u * cos_psi - v * sin_psi, u * sin_psi + v * cos_psi, r,
+                       u_dot, v_dot, r_dot))
+
+
+def _dynamics_batch(t: float, x: np.ndarray, tau: np.ndarray, params: PlantParams,
+                    out: Optional[np.ndarray]) -> np.ndarray:
+    """
+    Batch branch of :func:`dynamics`: the same formulas, evaluated into the columns of ``out``.
+
+    This is the Monte Carlo hot path (four calls per RK4 step). Every expression is computed
+    with in-place ufuncs straight into its column of ``out`` (column-major like the batch's
+    state, so each column is contiguous) instead of building temporaries and copying them in.
+    The floating point operations and their order are those of the one-vehicle branch, e.g.
+    ``M1 * ((X_u * u + (a1 * v) * r) + tau_u)``, so the results are bit for bit the same.
+    """
+    vp = params.vehicle
+    psi, u, v, r = x[..., 2], x[..., 3], x[..., 4], x[..., 5]
+    tau_u, tau_r = tau[..., 0], tau[..., 1]
+    cos_psi, sin_psi = np.cos(psi), np.sin(psi)
+    if out is None:
+        shape = np.broadcast_shapes(x.shape, np.shape(tau_u) + (STATE_SIZE,),
+                                    np.shape(vp.M1) + (STATE_SIZE,))
+        out = np.empty_like(x, shape=shape)
+    # The six column views of out (unpacking the first axis of its transpose is the cheapest
+    # way to get them).
+    x_dot, y_dot, psi_dot, u_dot, v_dot, r_dot = out.T if out.ndim == 2 else \
+        np.moveaxis(out, -1, 0)
+    scratch = np.empty_like(u_dot)
+    # u_dot = M1 * (X_u u + a1 v r + tau_u)
+    np.multiply(vp.X_u, u, out=u_dot)
+    np.multiply(vp.a1, v, out=scratch)
+    scratch *= r
+    u_dot += scratch
+    u_dot += tau_u
+    u_dot *= vp.M1
+    # v_dot = M2 * (Y_v v + a2 u r)
+    np.multiply(vp.Y_v, v, out=v_dot)
+    np.multiply(vp.a2, u, out=scratch)
+    scratch *= r
+    v_dot += scratch
+    v_dot *= vp.M2
+    # r_dot = M3 * (N_r r + a3 u v + tau_r)
+    np.multiply(vp.N_r, r, out=r_dot)
+    np.multiply(vp.a3, u, out=scratch)
+    scratch *= v
+    r_dot += scratch
+    r_dot += tau_r
+    r_dot *= vp.M3
+    disturbance = params.disturbance
+    if disturbance is not None:
+        components = getattr(disturbance, 'components', None)
+        if components is not None:   # the built-in cases: no second cos/sin, no array
+            d1, d2, d3 = components(t, x, cos_psi, sin_psi)
+        else:
+            d = disturbance(t, x)
+            d1, d2, d3 = d[..., 0], d[..., 1], d[..., 2]
+        u_dot += d1
+        v_dot += d2
+        r_dot += d3   # also when d3 is 0.0: -0.0 + 0.0 is +0.0, as in the one-vehicle branch
+    # Kinematics (1): x_dot = u cos(psi) - v sin(psi), y_dot = u sin(psi) + v cos(psi).
+    np.multiply(u, cos_psi, out=x_dot)
+    np.multiply(v, sin_psi, out=scratch)
+    x_dot -= scratch
+    np.multiply(u, sin_psi, out=y_dot)
+    np.multiply(v, cos_psi, out=scratch)
+    y_dot += scratch
+    psi_dot[...] = r
     return out
 
 
