@@ -81,6 +81,7 @@ class Sizes:
     campaign_seconds: Optional[float] = None   #: None: the mission's 100 s
     campaign_workers: int = 2
     lockstep_seconds: float = 20.0
+    lockstep_repeats: int = 3
     executors: tuple = ('events', 'single')
     round_trips: int = 5000
     realtime_seconds: float = 60.0
@@ -93,7 +94,7 @@ class Sizes:
         """Return the sizes of ``--quick`` (about a minute)."""
         return cls(law_calls=5000, offline_seconds=5.0, batch_vehicle_steps=600_000,
                    batch_min_steps=50, batch_max_steps=3000, campaign_seconds=10.0,
-                   lockstep_seconds=10.0,
+                   lockstep_seconds=10.0, lockstep_repeats=1,
                    round_trips=2000, realtime_seconds=10.0, recorder_messages=20000,
                    recorder_live_messages=5000)
 
@@ -417,12 +418,24 @@ def bench_lockstep(sizes: Sizes) -> Tuple[List[Figure], dict]:
     figures, details = [], {}
     with tempfile.TemporaryDirectory(prefix='auv_bench_') as tmp:
         for kind in sizes.executors:
-            trip = round_trip_rate(kind, sizes.round_trips)
-            plain = lockstep_run(kind, sizes.lockstep_seconds, None)
-            recorded = lockstep_run(kind, sizes.lockstep_seconds,
-                                    os.path.join(tmp, f'lockstep_{kind}.mcap'))
+            # Interleaved repeats, best of each: on a shared machine a slow repeat measures the
+            # neighbours, and interleaving exposes the reference and the figure to the same load.
+            trips, plains, recordeds = [], [], []
+            for _ in range(sizes.lockstep_repeats):
+                trips.append(round_trip_rate(kind, sizes.round_trips))
+                plains.append(lockstep_run(kind, sizes.lockstep_seconds, None))
+                recordeds.append(lockstep_run(kind, sizes.lockstep_seconds,
+                                              os.path.join(tmp, f'lockstep_{kind}.mcap')))
+            trip = max(trips, key=lambda d: d['round_trips_per_s'])
+            plain = max(plains, key=lambda d: d['steps_per_s'])
+            recorded = max(recordeds, key=lambda d: d['steps_per_s'])
             rate = trip['round_trips_per_s']
-            details[kind] = {'round_trip': trip, 'plain': plain, 'recorded': recorded}
+            details[kind] = {'round_trip': trip, 'plain': plain, 'recorded': recorded,
+                             'repeats': {'round_trips_per_s': [d['round_trips_per_s']
+                                                               for d in trips],
+                                         'plain_steps_per_s': [d['steps_per_s'] for d in plains],
+                                         'recorded_steps_per_s': [d['steps_per_s']
+                                                                  for d in recordeds]}}
             figures.append(Figure('lockstep', f'raw round trip ({kind})', rate, 'trips/s'))
             figures.append(Figure('lockstep', f'lockstep, no bag ({kind})', plain['steps_per_s'],
                                   'steps/s', rate, f'raw round trip ({kind})', '>= 0.5 x ref',
