@@ -23,7 +23,7 @@ import os
 import time
 from typing import Dict, List, Optional
 
-from auv_smc_ros.core.metrics import BALL_TOLERANCE, compute_metrics
+from auv_smc_ros.core.metrics import compute_metrics
 from auv_smc_ros.core.scenario import controller_to_parameters, Scenario, scenario_to_mapping
 from auv_smc_ros.nodes.controller import ControllerNode
 from auv_smc_ros.nodes.conversions import (odometry_to_state, path_to_points, time_to_ns,
@@ -575,14 +575,5 @@ class Harness:
             received=dict(self.monitor.received))
 
 
-def plan_points_at(plans: List[Path], stamp_ns: int) -> np.ndarray:
-    """Return the points of the latest plan stamped at or before ``stamp_ns``."""
-    chosen = None
-    for plan in plans:
-        if time_to_ns(plan.header.stamp) <= stamp_ns:
-            chosen = plan
-    return np.empty((0, 2)) if chosen is None else path_to_points(chosen)
-
-
-__all__ = ['BALL_TOLERANCE', 'ExecutorKind', 'Harness', 'HarnessError', 'HarnessResult',
-           'Mode', 'plan_points_at', 'RECORDED_TOPICS']
+__all__ = ['ExecutorKind', 'Harness', 'HarnessError', 'HarnessResult', 'Mode',
+           'RECORDED_TOPICS']
