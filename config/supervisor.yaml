@@ -8,4 +8,5 @@
     final_radius: 0.5        # eps_n [m]
     frame_id: odom_ned
     publish_every_update: false
+    resume: first            # or nearest_leg: a respawned supervisor goes on from the nearest leg
     diagnostics_period: 1.0

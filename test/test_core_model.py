@@ -166,3 +166,28 @@ def test_mission_validation(points, message):
         Mission(np.array(points, dtype=float), 1.0, 0.5)
     with pytest.raises(ConfigError, match='final_radius'):
         Mission(np.array([[0.0, 0.0]]), 1.0, 0.0)
+
+
+LEGS = Mission(np.array([[3.0, 0.0], [6.0, 0.0], [6.0, 4.0], [10.0, 4.0]]), 1.0, 0.5)
+
+
+@pytest.mark.parametrize('position, expected', [
+    ((0.0, 0.0), 0),      # before p_1: from the start
+    ((3.0, 0.2), 1),      # at p_1, on the first leg: towards p_2
+    ((4.5, -0.3), 1),     # along the first leg
+    ((6.2, 2.0), 2),      # along the second leg
+    ((8.0, 4.5), 3),      # along the last leg
+    ((12.0, 4.0), 3),     # past the end
+])
+def test_nearest_leg_index(position, expected):
+    from auv_smc_ros.core.waypoints import nearest_leg_index
+    assert nearest_leg_index(position, LEGS) == expected
+    single = Mission(np.array([[1.0, 1.0]]), 1.0, 0.5)
+    assert nearest_leg_index(position, single) == 0
+
+
+def test_resume_mode_parse():
+    from auv_smc_ros.core.waypoints import ResumeMode
+    assert ResumeMode.parse('nearest_leg') is ResumeMode.NEAREST_LEG
+    with pytest.raises(ConfigError, match='resume'):
+        ResumeMode.parse('last')

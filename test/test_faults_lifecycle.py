@@ -92,6 +92,21 @@ def test_supervisor_crash_and_respawn_starts_the_mission_again(waypoint_harness)
     assert final_distance(result, (9.0, 3.0)) == pytest.approx(0.5, abs=0.01)
 
 
+def test_supervisor_crash_and_respawn_resumes_from_the_nearest_leg(waypoint_harness):
+    harness = waypoint_harness
+    harness.run(until_s=12.0)
+    assert harness.supervisor.supervisor.sigma == 1   # on the leg p_1 -> p_2
+    harness.node_params['supervisor']['resume'] = 'nearest_leg'
+    new = harness.restart('supervisor')
+    result = harness.run()
+    assert new.resumed_from == 1
+    # Straight on towards p_2: never back to p_1 (which is behind the vehicle).
+    x_after = result.state[result.t > 12.0, 0]
+    assert x_after.min() >= result.state[result.t <= 12.0, 0][-1] - 0.05
+    assert final_distance(result, (9.0, 3.0)) == pytest.approx(0.5, abs=0.01)
+    assert result.state[-1, 0] > 8.0
+
+
 def test_simulator_reset_restarts_cleanly_and_the_mission_runs_again():
     scenario = load_scenario('ros_waypoints').with_overrides(duration=80.0)
     with Harness(scenario, send_mission=False) as harness:

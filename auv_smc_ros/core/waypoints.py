@@ -5,6 +5,7 @@ Indices here are 0-based: ``sigma = 0`` is the paper's p_1 and ``sigma = n - 1``
 """
 
 from dataclasses import dataclass
+import enum
 from typing import List, Sequence
 
 from auv_smc_ros.core.errors import ConfigError
@@ -160,3 +161,58 @@ class WaypointSupervisor:
     def at_final(self) -> bool:
         """Tell whether p_n is the current way-point (the DP law has taken over)."""
         return self.sigma == self.mission.n - 1
+
+
+class ResumeMode(enum.Enum):
+    """Where a supervisor that starts a mission with no plan on offer puts sigma."""
+
+    FIRST = 'first'                #: p_1, the mission from its start
+    NEAREST_LEG = 'nearest_leg'    #: the end of the leg nearest to the vehicle (after a crash)
+
+    @classmethod
+    def parse(cls, value) -> 'ResumeMode':
+        """Parse a mode name, raising ConfigError naming the value."""
+        if isinstance(value, cls):
+            return value
+        try:
+            return cls(str(value))
+        except ValueError:
+            raise ConfigError(f'resume must be one of {[m.value for m in cls]}, '
+                              f'got {value!r}') from None
+
+
+def nearest_leg_index(position: Sequence[float], mission: Mission) -> int:
+    """
+    Return the index of the way-point that ends the leg (p_k, p_k+1) nearest to ``position``.
+
+    A supervisor respawned after a crash has lost sigma; the vehicle is on (or near) the leg it
+    was flying, so resuming towards that leg's end point goes on with the mission instead of
+    flying back to p_1. Before the first way-point (the projection on the first leg falls
+    before p_1) the answer is 0. Ambiguous for paths that cross themselves: the nearest leg wins.
+
+    Parameters
+    ----------
+    position : sequence of 2 floats
+        Vehicle position (x, y) [m].
+    mission : Mission
+        The way-points.
+
+    Returns
+    -------
+    int
+        0 <= index < n.
+
+    """
+    if mission.n == 1:
+        return 0
+    p = np.asarray(position, dtype=float)[:2]
+    start, end = mission.waypoints[:-1], mission.waypoints[1:]
+    direction = end - start
+    length2 = np.einsum('ij,ij->i', direction, direction)
+    raw = np.einsum('ij,ij->i', p - start, direction) / np.where(length2 > 0, length2, 1.0)
+    along = np.clip(np.where(length2 > 0, raw, 0.0), 0.0, 1.0)
+    closest = start + along[:, None] * direction
+    leg = int(np.argmin(np.hypot(closest[:, 0] - p[0], closest[:, 1] - p[1])))
+    if leg == 0 and raw[0] < 0.0:
+        return 0
+    return leg + 1

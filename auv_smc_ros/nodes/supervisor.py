@@ -24,7 +24,8 @@ import math
 from typing import Any, Dict, Optional
 
 from auv_smc_ros.core.validation import collapse_duplicates, OdometryGate
-from auv_smc_ros.core.waypoints import Mission, WaypointSupervisor
+from auv_smc_ros.core.waypoints import (Mission, nearest_leg_index, ResumeMode,
+                                        WaypointSupervisor)
 from auv_smc_ros.nodes import diagnostics, qos
 from auv_smc_ros.nodes.common import check_odometry, run_node, ThrottledLog
 from auv_smc_ros.nodes.conversions import (ns_to_time, odometry_to_state,
@@ -64,6 +65,7 @@ class SupervisorSettings:
                              f'{self.max_stamp_jump!r}')
         self.frame_id = str(values['frame_id'])
         self.publish_every_update = bool(values['publish_every_update'])
+        self.resume = ResumeMode.parse(values['resume'])
         self.diagnostics_period = float(values['diagnostics_period'])
         if not self.diagnostics_period > 0:
             raise ValueError(f'diagnostics_period must be > 0, got {self.diagnostics_period!r}')
@@ -79,6 +81,9 @@ SPECS = [
     ParamSpec('publish_every_update', False, 'publish plan on every odometry (lockstep), not '
               'only when it changes'),
     ParamSpec('diagnostics_period', 1.0, 'period of /diagnostics [s, node clock]', 0.0, 3600.0),
+    ParamSpec('resume', ResumeMode.FIRST.value, 'with a waypoints parameter and no plan on '
+              'offer at start-up: first (from p_1) or nearest_leg (towards the end of the leg '
+              'nearest to the vehicle: for a supervisor respawned after a crash)'),
     ParamSpec('max_stamp_jump', 5.0, 'odometry stamped more than this ahead of the last '
               'accepted one is rejected [s]', 0.0, 1e9),
 ]
@@ -249,6 +254,14 @@ class SupervisorNode(Node):
             return
         self.last_stamp_ns = stamp_ns
         changed = self._recovery_sub is not None   # first odometry: announce the plan
+        if changed and self.resumed_from is None and self.supervisor is not None \
+                and self.settings.resume is ResumeMode.NEAREST_LEG:
+            sigma = nearest_leg_index(odometry_to_state(msg)[:2], self.supervisor.mission)
+            if sigma > 0:
+                self.supervisor.sigma = sigma
+                self.resumed_from = sigma
+                self.get_logger().info(f'resuming the mission at way-point {sigma + 1} of '
+                                       f'{self.supervisor.mission.n} (nearest leg)')
         self._end_recovery()
         if self.supervisor is not None:
             before = self.supervisor.sigma
