@@ -366,12 +366,20 @@ class Harness:
             raise HarnessError(f'restart: name must be one of {sorted(classes)}, got {name!r}')
         old = getattr(self, name)
 
+        output = old.plan_pub if name == 'supervisor' else old.wrench_pub
+        topic = output.topic_name
+
         def destroy() -> None:
             self.executor.remove_node(old)
             self.nodes.remove(old)
             old.destroy_node()
         if not handover:
             destroy()
+            # A crashed process can no longer serve its transient-local data; here the old
+            # writer may outlive destroy_node() for a moment (rclpy destroys handles once no
+            # wait set uses them), so wait until the graph no longer lists it.
+            self._spin_until(lambda: self.simulator.count_publishers(topic) == 0,
+                             self.start_timeout_s, f'the old {name} to leave the graph')
         new = classes[name](**self._node_kwargs(self.node_params[name]))
         self.executor.add_node(new)
         self.nodes.append(new)
