@@ -34,7 +34,9 @@ absolute value. The items (``--only`` names):
     the nodes at 100 Hz for 60 s of wall time (``--quick``: 10 s), EventsExecutor: latency from
     odometry publication to the matching command's arrival (median, p99, max) and missed
     control periods. Reference: the raw round-trip time of ``lockstep`` (measured here again).
-    Targets: p99 < 2 ms, no missed period.
+    Targets: p99 < 2 ms, no missed period. Then :func:`idle_penalty`: one of the simulator's
+    per-step calls timed after sleeping a control period against the same call back to back
+    (what running once per period, with cold caches, costs on this machine).
 ``recorder``
     messages per second written by :class:`~auv_smc_ros.bag.writer.McapBagWriter` alone (zstd
     and none; bytes per message of each file), and sustained by a live
@@ -85,6 +87,7 @@ class Sizes:
     executors: tuple = ('events', 'single')
     round_trips: int = 5000
     realtime_seconds: float = 60.0
+    idle_calls: int = 300
     recorder_messages: int = 100000
     recorder_live_messages: int = 20000
     recorder_burst: int = 50
@@ -465,11 +468,41 @@ def realtime_run(seconds: float, kind: str = 'events') -> dict:
             'missed_periods': int(result.missed_periods)}
 
 
+def idle_penalty(calls: int, idle_s: float = 0.01) -> dict:
+    """
+    Time the simulator's per-step odometry conversion hot and after sleeping ``idle_s``.
+
+    In real time every callback runs once per control period after the process slept the rest
+    of it, so it runs with cold caches (and whatever the machine's neighbours left in them);
+    lockstep and the round trip run back to back. :func:`state_to_odometry` is timed
+    ``calls`` times in a tight loop and ``calls`` times right after a ``time.sleep(idle_s)``
+    (medians, microseconds); their ratio is the slow-down that the real-time latency carries.
+    """
+    from auv_smc_ros.nodes.conversions import state_to_odometry
+    from nav_msgs.msg import Odometry
+    state = np.array([1.0, 2.0, 0.1, 0.5, 0.0, 0.01])
+    out = Odometry()
+    hot, cold = [], []
+    for _ in range(max(1, calls)):
+        started = time.perf_counter()
+        state_to_odometry(state, 0, out=out)
+        hot.append(time.perf_counter() - started)
+    for _ in range(max(1, calls)):
+        time.sleep(idle_s)
+        started = time.perf_counter()
+        state_to_odometry(state, 0, out=out)
+        cold.append(time.perf_counter() - started)
+    return {'calls': max(1, calls), 'idle_s': idle_s,
+            'hot_median_us': float(np.median(hot) * 1e6),
+            'after_idle_median_us': float(np.median(cold) * 1e6)}
+
+
 def bench_realtime(sizes: Sizes) -> Tuple[List[Figure], dict]:
     """Command latency and missed periods at 100 Hz; reference: the raw round-trip time."""
     kind = 'events'
     trip = round_trip_rate(kind, sizes.round_trips)
     run = realtime_run(sizes.realtime_seconds, kind)
+    idle = idle_penalty(sizes.idle_calls)
     ref_ms = trip['round_trip_us'] * 1e-3
     label = f'raw round trip ({kind})'
     secs = f'{sizes.realtime_seconds:g} s'
@@ -482,8 +515,10 @@ def bench_realtime(sizes: Sizes) -> Tuple[List[Figure], dict]:
                ref_ms, label),
         Figure('realtime', f'missed periods (of {run["steps"]})', run['missed_periods'], '',
                target='0', met=run['missed_periods'] == 0),
+        Figure('realtime', 'state_to_odometry after 10 ms idle', idle['after_idle_median_us'],
+               'us', idle['hot_median_us'], 'same call, back to back'),
     ]
-    return figures, {'round_trip': trip, 'run': run}
+    return figures, {'round_trip': trip, 'run': run, 'idle_penalty': idle}
 
 
 # -- 6. recorder -----------------------------------------------------------------------------

@@ -9,7 +9,7 @@ TINY = bench.Sizes(law_calls=50, offline_seconds=0.05, batch_sizes=(1, 3),
                    batch_vehicle_steps=30, batch_min_steps=10, batch_max_steps=20,
                    campaign_runs=3,
                    campaign_seconds=0.02, campaign_workers=1, lockstep_seconds=0.1,
-                   executors=('events',), round_trips=20, realtime_seconds=0.3,
+                   executors=('events',), round_trips=20, realtime_seconds=0.3, idle_calls=5,
                    recorder_messages=60, recorder_live_messages=40, recorder_burst=10)
 
 ROW_KEYS = {'item', 'name', 'value', 'unit', 'reference', 'reference_name', 'target', 'met',
@@ -56,6 +56,11 @@ def test_ros_items_json_and_ratios():
     trip = lockstep['round_trip']['round_trips_per_s']
     rows = {row['name']: row for row in results['figures']}
     assert rows['lockstep, recording (events)']['reference'] == trip
+    idle = results['details']['realtime']['idle_penalty']
+    assert idle['calls'] == 5 and idle['idle_s'] == 0.01
+    row = rows['state_to_odometry after 10 ms idle']
+    assert (row['value'], row['reference']) == (idle['after_idle_median_us'],
+                                                idle['hot_median_us'])
 
 
 def test_unknown_item_and_cli(tmp_path, capsys):
