@@ -57,7 +57,32 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--fbar-form', choices=[f.value for f in FbarForm],
                         help='beta-double-dot model: chain (corrected, default) or paper')
     parser.add_argument('--duration', type=float, metavar='S', help='simulated time [s]')
+    add_limit_arguments(parser)
     parser.add_argument('--json', type=Path, metavar='FILE', help='write the metrics as JSON')
+
+
+def add_limit_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options ``--max-surge-force`` and ``--max-yaw-torque`` (the scenario's actuator limits)."""
+    parser.add_argument('--max-surge-force', type=float, metavar='N',
+                        help='actuator limit on |tau_u| [N]; 0: none (default: the '
+                             'actuator_limits of the scenario)')
+    parser.add_argument('--max-yaw-torque', type=float, metavar='NM',
+                        help='actuator limit on |tau_r| [N m]; 0: none (default: the '
+                             'actuator_limits of the scenario)')
+
+
+def limits_from_args(args: argparse.Namespace, scenario: Scenario):
+    """Return the scenario's actuator limits with the command-line ones applied."""
+    from auv_smc_ros.core.validation import ActuatorLimits, LIMIT_NAMES
+    values = {name: getattr(scenario.limits, name) for name in LIMIT_NAMES}
+    for name in LIMIT_NAMES:
+        value = getattr(args, name, None)
+        if value is not None:
+            values[name] = value
+    try:
+        return ActuatorLimits(**values)
+    except ConfigError as err:
+        raise CliError(f'invalid option: --{str(err).replace("_", "-")}') from None
 
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
@@ -84,6 +109,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
             changes['integration_step'] = args.control_period
     if args.fbar_form is not None:
         changes['controller'] = replace(scenario.controller, fbar_form=FbarForm(args.fbar_form))
+    changes['limits'] = limits_from_args(args, scenario)
     try:
         return scenario.with_overrides(**changes)
     except ConfigError as err:

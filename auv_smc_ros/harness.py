@@ -25,6 +25,7 @@ from typing import Dict, List, Optional
 
 from auv_smc_ros.core.metrics import compute_metrics
 from auv_smc_ros.core.scenario import controller_to_parameters, Scenario, scenario_to_mapping
+from auv_smc_ros.core.validation import ActuatorLimits, LIMIT_NAMES
 from auv_smc_ros.nodes.controller import ControllerNode
 from auv_smc_ros.nodes.conversions import (odometry_to_state, path_to_points, time_to_ns,
                                            wrench_to_tau)
@@ -198,7 +199,8 @@ class Harness:
         Give the supervisor the scenario's way-points at start-up (otherwise it starts idle
         and waits for a goal by topic or service).
     controller_overrides : dict, optional
-        Extra controller parameters (e.g. ``max_surge_force``), set after the scenario's.
+        Extra controller parameters, set after the scenario's (which include its actuator
+        limits as ``max_surge_force`` and ``max_yaw_torque``).
     keep_samples : bool
         Keep every odometry, command and plan message for the result's arrays and metrics
         (default). ``False`` (soak runs: constant memory) keeps only counts and the last
@@ -289,6 +291,7 @@ class Harness:
         controller_params = controller_to_parameters(scenario.controller)
         controller_params.update({'final_radius': scenario.mission.final_radius,
                                   'wait_for_plan': lockstep})
+        controller_params.update(scenario.limits.as_parameters())
         controller_params.update(self.controller_overrides)
         supervisor_params = {
             'waypoints': [float(v) for v in scenario.mission.waypoints.ravel()]
@@ -322,10 +325,14 @@ class Harness:
                 on_message=self.monitor.take if tap else None)
             add_metadata = getattr(self.recorder.writer, 'add_metadata', None)
             if add_metadata is not None:
+                # The limits the controller runs with (overrides included), so that a rerun
+                # of the bag from its metadata clips as the run did.
+                limits = ActuatorLimits(*(float(controller_params[name]) for name in LIMIT_NAMES))
                 add_metadata('auv_smc_ros', {
                     'scenario': scenario.name,
-                    'scenario_yaml': yaml.safe_dump(scenario_to_mapping(scenario),
-                                                    sort_keys=False),
+                    'scenario_yaml': yaml.safe_dump(
+                        scenario_to_mapping(scenario.with_overrides(limits=limits)),
+                        sort_keys=False),
                     'mode': self.mode.value})
         if self.executor_kind is ExecutorKind.EVENTS:
             from rclpy.experimental import EventsExecutor

@@ -71,6 +71,21 @@ def test_batch_run_equals_the_single_simulate_run(near_dp, tmp_path):
     assert config.scenario_for(load_scenario(near_dp), DisturbanceCase.CASE2) == scenario
 
 
+def test_actuator_limits_apply_to_every_run_as_to_the_single_run(near_dp, tmp_path):
+    config = CampaignConfig(scenarios=(load_scenario(near_dp),), cases=('case1',), runs=2,
+                            seed=7, duration=12.0, control_period=0.01, max_yaw_torque=3.0)
+    result = run_campaign(config)
+    for seed, batch in zip(result.cases[0].seeds, result.cases[0].metrics):
+        assert batch['max_abs_tau_r'] == 3.0
+        metrics_file = tmp_path / f'{seed}.json'
+        assert main(['simulate', '--scenario', str(near_dp), '--uncertainty', '0.2', '--seed',
+                     str(seed), '--disturbance', 'case1', '--max-yaw-torque', '3',
+                     '--json', str(metrics_file)] + FAST) == 0
+        _assert_metrics_equal(batch, json.loads(metrics_file.read_text()))
+    scenario = config.scenario_for(load_scenario(near_dp), DisturbanceCase.CASE1)
+    assert scenario.limits.max_yaw_torque == 3.0 and math.isinf(scenario.limits.max_surge_force)
+
+
 def test_report_files_and_numbers(reports, near_dp):
     out = reports[1]
     cases = ('none', 'case2')
@@ -158,6 +173,7 @@ def test_summarize_and_progress(capsys):
     (['--control-period', '0'], 'control_period must be > 0'),
     (['--scenario', 'no_such_scenario'], 'not found'),
     (['--current', '-1', '0'], 'current magnitude must be finite and >= 0'),
+    (['--max-surge-force', '-1'], 'max_surge_force must be >= 0'),
 ])
 def test_campaign_option_errors_are_one_line(argv, expected, capsys, tmp_path):
     assert main(['campaign', '--out', str(tmp_path / 'c'), '--quiet'] + argv) == 2

@@ -222,3 +222,36 @@ def test_rerun_runs_without_rclpy_init(run_bag):
     assert result.returncode == 0, result.stderr
     assert 'OK' in result.stdout
     assert np.isfinite(float(result.stdout.split('max |diff tau_u| = ')[1].split()[0]))
+
+
+def test_rerun_applies_the_actuator_limits_of_its_source(tmp_path, capsys):
+    from auv_smc_ros.core.validation import ActuatorLimits
+    scenario = _scenario('paper_dp', duration=10.0).with_overrides(
+        limits=ActuatorLimits(15.0, 5.0))
+    path = tmp_path / 'limited.mcap'
+    trajectory = write_run_bag(path, scenario)
+    assert np.abs(trajectory.tau).max(axis=0).tolist() == [15.0, 5.0]   # commands clipped
+    # From the bag's metadata: the limits of the run.
+    result = rerun(path)
+    assert result.ok and max(result.max_diff) < 1e-9, result
+    assert any('actuator limits applied' in note for note in result.notes)
+    # The same controller without limits differs where the run was clipped.
+    unlimited = tmp_path / 'unlimited.yaml'
+    unlimited.write_text(yaml.safe_dump(scenario_to_mapping(
+        scenario.with_overrides(limits=ActuatorLimits()))), encoding='utf-8')
+    assert rerun(path, scenario=str(unlimited)).max_diff[0] > 1.0
+    # A parameter file with the node's limit parameters.
+    params = controller_to_parameters(scenario.controller)
+    params.update(final_radius=scenario.mission.final_radius, max_surge_force=15.0,
+                  max_yaw_torque=5.0)
+    limited = tmp_path / 'limited.yaml'
+    limited.write_text(yaml.safe_dump({'controller': {'ros__parameters': params}}),
+                       encoding='utf-8')
+    assert cli_main(['rerun', str(path), '--params-file', str(limited)]) == 0
+    assert 'actuator limits applied: |tau_u| <= 15 N' in capsys.readouterr().out
+    params['max_yaw_torque'] = -1.0
+    limited.write_text(yaml.safe_dump({'controller': {'ros__parameters': params}}),
+                       encoding='utf-8')
+    assert cli_main(['rerun', str(path), '--params-file', str(limited)]) == 2
+    err = capsys.readouterr().err
+    assert 'max_yaw_torque must be >= 0' in err and str(limited) in err

@@ -103,3 +103,29 @@ def test_realtime_mode_measures_latency_and_missed_periods():
     assert 'missed_periods' in metrics
     # every odometry got its command
     assert metrics['unanswered_odometry'] <= 1
+
+
+def test_lockstep_with_actuator_limits_equals_offline_and_reruns_from_the_bag(tmp_path):
+    from auv_smc_ros.bag.rerun import rerun
+    from auv_smc_ros.core.validation import ActuatorLimits
+    limits = ActuatorLimits(max_surge_force=15.0, max_yaw_torque=5.0)
+    scenario = load_scenario('ros_dp').with_overrides(duration=15.0, limits=limits)
+    bag = tmp_path / 'limited.mcap'
+    with Harness(scenario, bag=str(bag)) as harness:
+        result = harness.run()
+        assert harness.controller.settings.limits == limits
+        assert harness.controller.clipped_surge > 0 and harness.controller.clipped_yaw > 0
+    trajectory = scenario.run()
+    assert result.t.size == trajectory.t.size
+    np.testing.assert_allclose(result.state, trajectory.state, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(result.tau, trajectory.tau, rtol=0, atol=1e-7)
+    assert np.abs(result.tau).max(axis=0).tolist() == [15.0, 5.0]
+    assert rerun(bag).ok
+    # Limits given as controller overrides go into the bag's scenario record too.
+    plain = scenario.with_overrides(limits=ActuatorLimits())
+    overridden = tmp_path / 'overridden.mcap'
+    with Harness(plain, bag=str(overridden), controller_overrides=limits.as_parameters()) as h:
+        again = h.run()
+    np.testing.assert_array_equal(again.tau, result.tau)
+    checked = rerun(overridden)
+    assert checked.ok and max(checked.max_diff) < 1e-9

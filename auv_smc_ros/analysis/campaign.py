@@ -31,6 +31,7 @@ from auv_smc_ros.core.batch import simulate_scenario_seeds
 from auv_smc_ros.core.disturbances import DisturbanceCase, make_disturbance
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.scenario import load_scenario, Scenario
+from auv_smc_ros.core.validation import ActuatorLimits, LIMIT_NAMES
 import numpy as np
 
 #: Scenarios of ``--mission``.
@@ -68,6 +69,9 @@ class CampaignConfig:
         Extra Remark-6 current added to every case: magnitude, direction [deg from north].
     control_period, duration : float, optional
         Overrides of the scenarios' T_c [s] and duration [s].
+    max_surge_force, max_yaw_torque : float, optional
+        Overrides of the scenarios' actuator limits [N], [N m] (0: none); the commands of
+        every run are clipped to them.
     workers : int
         Processes (1: run in this process).
     chunk : int
@@ -83,6 +87,8 @@ class CampaignConfig:
     current: Optional[Tuple[float, float]] = None
     control_period: Optional[float] = None
     duration: Optional[float] = None
+    max_surge_force: Optional[float] = None
+    max_yaw_torque: Optional[float] = None
     workers: int = 1
     chunk: int = DEFAULT_CHUNK
 
@@ -109,6 +115,11 @@ class CampaignConfig:
         if self.control_period is not None:
             changes.update(timing_overrides(scenario, self.control_period))
         try:
+            limits = {name: getattr(self, name) for name in LIMIT_NAMES
+                      if getattr(self, name) is not None}
+            if limits:
+                current = {name: getattr(scenario.limits, name) for name in LIMIT_NAMES}
+                changes['limits'] = ActuatorLimits(**{**current, **limits})
             return scenario.with_overrides(**changes)
         except ConfigError as err:
             raise CampaignError(f'invalid option: {err}') from None
@@ -280,7 +291,8 @@ def report_data(result: CampaignResult) -> dict:
         'scenarios': {name: {'duration': s.duration, 'control_period': s.control_period,
                              'integration_step': s.integration_step,
                              'waypoints': s.mission.waypoints.tolist(),
-                             'final_radius': s.mission.final_radius}
+                             'final_radius': s.mission.final_radius,
+                             'actuator_limits': s.limits.as_parameters()}
                       for name, s in scenarios.items()},
     }
     cases = [dict(mission=c.mission, case=c.case, wall_time_s=c.wall_time, **c.summary)
@@ -423,6 +435,8 @@ def config_from_args(args: argparse.Namespace) -> CampaignConfig:
                           uncertainty=args.uncertainty, seed=args.seed,
                           current=None if args.current is None else tuple(args.current),
                           control_period=args.control_period, duration=args.duration,
+                          max_surge_force=args.max_surge_force,
+                          max_yaw_torque=args.max_yaw_torque,
                           workers=args.workers, chunk=args.chunk)
 
 
@@ -467,6 +481,8 @@ def add_campaign_command(subparsers) -> argparse.ArgumentParser:
                         help="override the scenarios' control period [s]")
     parser.add_argument('--duration', type=float, metavar='S',
                         help="override the scenarios' simulated time [s]")
+    from auv_smc_ros.cli import add_limit_arguments   # cli imports this module
+    add_limit_arguments(parser)
     parser.add_argument('--out', type=Path, default=Path('runs/campaign'),
                         help='report directory (default runs/campaign)')
     parser.add_argument('--quiet', action='store_true', help='no progress bar')

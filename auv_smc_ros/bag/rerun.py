@@ -4,7 +4,9 @@ Re-run the controller on a recorded bag and compare its commands with the record
 ``python -m auv_smc_ros rerun BAG``: the recorded ``odom`` and ``plan`` go through a fresh
 controller built from the current code and parameters, offline (no DDS, no ``rclpy.init``;
 the messages are deserialized with ``rclpy.serialization``), and each recorded ``wrench_cmd``
-is compared with what :func:`auv_smc_ros.core.smc.control_for_plan` gives now.
+is compared with what the controller node's command path
+(:func:`auv_smc_ros.core.validation.command_for_plan`: the law, the non-finite guard and the
+actuator limits) gives now.
 
 Matching rules (ARCHITECTURE.md, "Time"):
 
@@ -16,11 +18,12 @@ Matching rules (ARCHITECTURE.md, "Time"):
 * topics are matched by their last name component (``/auv/odom`` is an ``odom``); with several
   namespaces, ``--namespace`` chooses.
 
-The controller configuration comes from, in this order: ``--scenario`` (its controller and
-``mission.final_radius``), ``--params-file`` (the controller node's ROS parameter file), or the
-bag's MCAP metadata record ``auv_smc_ros`` whose key ``scenario_yaml`` holds the scenario
-(:func:`scenario_metadata`, written by the harness). ``--dp-radius`` overrides the final
-radius.
+The controller configuration comes from, in this order: ``--scenario`` (its controller,
+``mission.final_radius`` and ``actuator_limits``), ``--params-file`` (the controller node's ROS
+parameter file, ``max_surge_force`` and ``max_yaw_torque`` included), or the bag's MCAP
+metadata record ``auv_smc_ros`` whose key ``scenario_yaml`` holds the scenario
+(:func:`scenario_metadata`, written by the harness with the limits the controller ran with).
+``--dp-radius`` overrides the final radius.
 
 Exit status: 0 every command within ``--tolerance``, 1 some above, 2 the bag or the options
 cannot be used (one line on stderr; a truncated bag is refused: ``recover`` it first).
@@ -44,7 +47,8 @@ METADATA_NAME = 'auv_smc_ros'
 SCENARIO_KEY = 'scenario_yaml'
 #: The recorded topics, by last name component.
 ODOM, PLAN, WRENCH = 'odom', 'plan', 'wrench_cmd'
-#: The sections of the controller's parameters (what :func:`load_params_file` keeps).
+#: The sections of the controller's parameters (what :func:`load_params_file` keeps, with
+#: the actuator limits ``max_surge_force`` and ``max_yaw_torque``).
 CONTROLLER_SECTIONS = ('dp', 'waypoint', 'bounds', 'lemma1', 'vehicle', 'fbar_form')
 
 
@@ -59,6 +63,7 @@ class ControllerSource:
     config: Any
     final_radius: float
     origin: str
+    limits: Any = None    #: ActuatorLimits; None: no limits
 
 
 @dataclass
@@ -154,8 +159,9 @@ def load_params_file(path, node_name: str = 'controller') -> Tuple[dict, Optiona
     -------
     tuple
         The dotted controller parameters (sections dp, waypoint, bounds, lemma1, vehicle and
-        fbar_form; other parameters such as ``use_sim_time`` are left out) and
-        ``final_radius`` (None when absent).
+        fbar_form, and the actuator limits ``max_surge_force``, ``max_yaw_torque``; other
+        parameters such as ``use_sim_time`` are left out) and ``final_radius`` (None when
+        absent).
 
     Raises
     ------
@@ -193,7 +199,9 @@ def load_params_file(path, node_name: str = 'controller') -> Tuple[dict, Optiona
         if isinstance(final_radius, bool) or not isinstance(final_radius, (int, float)):
             raise RerunError(f'{path}: final_radius must be a number, got {final_radius!r}')
         final_radius = float(final_radius)
-    kept = {k: v for k, v in params.items() if k.split('.')[0] in CONTROLLER_SECTIONS}
+    from auv_smc_ros.core.validation import LIMIT_NAMES
+    kept = {k: v for k, v in params.items()
+            if k.split('.')[0] in CONTROLLER_SECTIONS or k in LIMIT_NAMES}
     return kept, final_radius
 
 
@@ -214,8 +222,10 @@ def controller_source(*, scenario: Optional[str] = None, params_file=None,
     """
     import yaml
 
+    from auv_smc_ros.core.errors import ConfigError
     from auv_smc_ros.core.scenario import (
         controller_from_parameters, load_scenario, parse_scenario)
+    from auv_smc_ros.core.validation import ActuatorLimits, LIMIT_NAMES
     recorded = None
     record = (metadata or {}).get(METADATA_NAME, {})
     if SCENARIO_KEY in record:
@@ -229,15 +239,23 @@ def controller_source(*, scenario: Optional[str] = None, params_file=None,
         chosen = load_scenario(scenario)
         config, radius, origin = chosen.controller, chosen.mission.final_radius, \
             f'scenario {scenario}'
+        limits = chosen.limits
     elif params_file is not None:
         params, radius = load_params_file(params_file, node_name)
+        limit_values = {name: params.pop(name) for name in LIMIT_NAMES if name in params}
         config = controller_from_parameters(params, source=str(params_file))
+        try:
+            limits = ActuatorLimits(**{name: _number(value, name, params_file)
+                                       for name, value in limit_values.items()})
+        except ConfigError as error:
+            raise RerunError(f'{params_file}: {error}') from None
         origin = f'parameter file {params_file}'
         if radius is None and recorded is not None:
             radius = recorded.mission.final_radius
     elif recorded is not None:
         config, radius = recorded.controller, recorded.mission.final_radius
         origin = f"the bag's scenario {recorded.name!r}"
+        limits = recorded.limits
     else:
         raise RerunError(f'{bag_name}: no controller configuration: the bag has no '
                          f'{METADATA_NAME!r} metadata record; pass --scenario or --params-file')
@@ -247,7 +265,13 @@ def controller_source(*, scenario: Optional[str] = None, params_file=None,
         raise RerunError(f'final radius unknown: {origin} has no final_radius; pass --dp-radius')
     if not (math.isfinite(radius) and radius > 0):
         raise RerunError(f'final radius must be a finite number > 0, got {radius!r}')
-    return ControllerSource(config, float(radius), origin)
+    return ControllerSource(config, float(radius), origin, limits)
+
+
+def _number(value: Any, name: str, path) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise RerunError(f'{path}: {name} must be a number, got {value!r}')
+    return float(value)
 
 
 # -- topics ------------------------------------------------------------------------------------
@@ -339,7 +363,7 @@ def rerun(path, controller: Optional[ControllerSource] = None, *, namespace: Opt
 
     from auv_smc_ros.bag.player import open_bag
     from auv_smc_ros.bag.reader import deserialize
-    from auv_smc_ros.core.smc import control_for_plan
+    from auv_smc_ros.core.validation import ActuatorLimits, command_for_plan
     from auv_smc_ros.nodes.conversions import (
         odometry_to_state, path_to_points, time_to_ns, wrench_to_tau)
     import numpy as np
@@ -354,6 +378,7 @@ def rerun(path, controller: Optional[ControllerSource] = None, *, namespace: Opt
     if controller is None:
         controller = controller_source(metadata=source.metadata, bag_name=str(path),
                                        **source_options)
+    limits = controller.limits if controller.limits is not None else ActuatorLimits()
     odom: Dict[int, np.ndarray] = {}
     plan_stamps: List[int] = []
     plans: List[np.ndarray] = []
@@ -378,6 +403,9 @@ def rerun(path, controller: Optional[ControllerSource] = None, *, namespace: Opt
         raise RerunError(f'{path}: {topics[WRENCH]} has no message: nothing to compare with')
     if duplicates:
         notes.append(f'{duplicates} odometry stamp(s) recorded more than once (the last used)')
+    if limits.active:
+        notes.append(f'actuator limits applied: |tau_u| <= {limits.max_surge_force:g} N, '
+                     f'|tau_r| <= {limits.max_yaw_torque:g} N m')
     empty = np.zeros((0, 2))
     max_diff = [0.0, 0.0]
     worst = [(-1, 0), (-1, 0)]
@@ -389,9 +417,10 @@ def rerun(path, controller: Optional[ControllerSource] = None, *, namespace: Opt
             continue
         k = bisect.bisect_right(plan_stamps, stamp) - 1
         plan = plans[k] if k >= 0 else empty
-        out = control_for_plan(state, plan, controller.final_radius, controller.config)
+        command = command_for_plan(state, plan, controller.final_radius, controller.config,
+                                   limits)
         compared += 1
-        for channel, value in enumerate((out.tau_u, out.tau_r)):
+        for channel, value in enumerate((command.tau_u, command.tau_r)):
             diff = abs(float(value) - float(recorded[channel]))
             if not math.isfinite(diff):
                 diff = math.inf
@@ -434,7 +463,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('bag', metavar='BAG', help='an .mcap file or a rosbag2 bag directory')
     source = parser.add_mutually_exclusive_group()
     source.add_argument('--scenario', metavar='NAME_OR_PATH',
-                        help='take the controller and final radius from this scenario')
+                        help='take the controller, final radius and actuator limits from this '
+                             'scenario')
     source.add_argument('--params-file', type=Path, metavar='FILE',
                         help='take the controller from this ROS 2 parameter file '
                              '(controller: or /**: ros__parameters:)')

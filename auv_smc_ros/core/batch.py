@@ -15,6 +15,7 @@ from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.metrics import BALL_TOLERANCE
 from auv_smc_ros.core.simulate import substeps
 from auv_smc_ros.core.smc import ControllerConfig, dp_control, waypoint_control
+from auv_smc_ros.core.validation import ActuatorLimits
 from auv_smc_ros.core.vehicle import dynamics, PlantParams, STATE_SIZE, VehicleParams
 from auv_smc_ros.core.waypoints import advance_batch, Mission
 import numpy as np
@@ -139,7 +140,8 @@ class BatchResult:
 def simulate_batch(mission: Mission, controller: ControllerConfig,
                    vehicles: Sequence[VehicleParams], disturbance, initial_state,
                    duration: float, control_period: float,
-                   integration_step: Optional[float] = None, record: bool = False) -> BatchResult:
+                   integration_step: Optional[float] = None, record: bool = False,
+                   limits: Optional[ActuatorLimits] = None) -> BatchResult:
     """
     Run N closed loops side by side.
 
@@ -157,6 +159,10 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
         As in :func:`~auv_smc_ros.core.simulate.simulate` [s].
     record : bool
         Keep every sample (memory K * N * 9 floats).
+    limits : ActuatorLimits, optional
+        Actuator limits shared by every vehicle: the commands are clipped to them, as
+        :func:`~auv_smc_ros.core.simulate.simulate` clips them (the same values; the batch has
+        no zero-wrench guard for a non-finite command).
 
     Returns
     -------
@@ -199,6 +205,9 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
     scratch2 = np.empty((count, 2), order='F')
     scratch, scratch_b = np.empty(count), np.empty(count)
     near = np.empty(count, dtype=bool)
+    bounds = None
+    if limits is not None and limits.active:
+        bounds = (limits.max_surge_force, limits.max_yaw_torque)
     for k in range(rows):
         t = k * control_period
         # advance_batch is the transition (43); the screen only skips the call when it would
@@ -225,6 +234,11 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
             wp = waypoint_control(x, targets, controller)
             tau[:, 0] = np.where(final_leg, dp.tau_u, wp.tau_u)
             tau[:, 1] = np.where(final_leg, dp.tau_r, wp.tau_r)
+        if bounds is not None:
+            # limit_command's copysign(limit, tau) for |tau| > limit is what clip gives.
+            for channel, bound in enumerate(bounds):
+                if bound != np.inf:
+                    np.clip(tau[:, channel], -bound, bound, out=tau[:, channel])
         if outside.any() and _may_be_within(x, final[0], final[1], ball, outside, near,
                                             scratch, scratch_b):
             # Some vehicle may have entered the final ball: the exact test of compute_metrics.
@@ -289,4 +303,4 @@ def simulate_scenario_seeds(scenario, seeds: Sequence[int], record: bool = False
         disturbance = scenario.plant().disturbance
     return simulate_batch(scenario.mission, scenario.controller, vehicles, disturbance,
                           scenario.initial_state, scenario.duration, scenario.control_period,
-                          scenario.integration_step, record=record)
+                          scenario.integration_step, record=record, limits=scenario.limits)

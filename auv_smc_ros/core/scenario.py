@@ -16,6 +16,7 @@ A scenario file is YAML (see ``config/scenarios/paper_dp.yaml``)::
                  initial_state: [0, 0, 0, 0, 0, 0]}
     disturbance: {case: none, current: null}     # current: [magnitude, direction_deg]
     uncertainty: {fraction: 0.0, seed: 0}
+    actuator_limits: {max_surge_force: 0, max_yaw_torque: 0}   # optional; 0 or .inf: none
 
 Every error names the file, the field and the value.
 """
@@ -29,6 +30,7 @@ from auv_smc_ros.core.disturbances import DisturbanceCase, make_disturbance
 from auv_smc_ros.core.errors import ConfigError, ScenarioNotFoundError
 from auv_smc_ros.core.simulate import simulate, substeps, Trajectory
 from auv_smc_ros.core.smc import ControllerConfig, DPGains, FbarForm, WaypointGains
+from auv_smc_ros.core.validation import ActuatorLimits, LIMIT_NAMES
 from auv_smc_ros.core.vehicle import PlantParams, STATE_NAMES, VehicleParams
 from auv_smc_ros.core.waypoints import Mission
 import numpy as np
@@ -159,6 +161,7 @@ class Scenario:
     uncertainty: float = 0.0
     seed: int = 0
     description: str = ''
+    limits: ActuatorLimits = field(default_factory=ActuatorLimits)
 
     def __post_init__(self) -> None:
         """Validate timing and uncertainty."""
@@ -188,7 +191,8 @@ class Scenario:
     def run(self) -> Trajectory:
         """Simulate offline (:func:`auv_smc_ros.core.simulate.simulate`)."""
         return simulate(self.mission, self.controller, self.plant(), self.initial_state,
-                        self.duration, self.control_period, self.integration_step)
+                        self.duration, self.control_period, self.integration_step,
+                        limits=self.limits)
 
 
 def _initial_state(value: Any, source: str) -> Tuple[float, ...]:
@@ -250,6 +254,26 @@ def parse_controller(data: Any, vehicle: VehicleParams, source: str = '<controll
     for section in (d, w, b, lem, c):
         section.finish()
     return controller
+
+
+def parse_limits(data: Any, source: str = '<scenario>') -> ActuatorLimits:
+    """
+    Validate a scenario's optional ``actuator_limits`` mapping.
+
+    Keys ``max_surge_force`` [N] and ``max_yaw_torque`` [N m], each >= 0; 0, ``.inf`` or an
+    absent key means no limit (the controller node's parameters of the same names).
+    """
+    section = _Section(source, 'actuator_limits', data)
+    values = {}
+    for key in LIMIT_NAMES:
+        value = section.get(key, 0.0)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or np.isnan(value) or value < 0:
+            raise ConfigError(f'{source}: {section.name(key)} must be a number >= 0 (0 or .inf: '
+                              f'no limit), got {value!r}')
+        values[key] = float(value)
+    section.finish()
+    return ActuatorLimits(**values)
 
 
 DP_GAIN_NAMES = ('k', 'c1', 'c2', 'W1', 'W2', 'phi')
@@ -324,6 +348,7 @@ def scenario_to_mapping(scenario: 'Scenario') -> dict:
                         'current': None if scenario.current is None
                         else [float(v) for v in scenario.current]},
         'uncertainty': {'fraction': float(scenario.uncertainty), 'seed': int(scenario.seed)},
+        'actuator_limits': scenario.limits.as_parameters(),
     }
 
 
@@ -358,10 +383,12 @@ def parse_scenario(data: Any, source: str = '<scenario>', base: Optional[Path] =
         unc = top.section('uncertainty')
         fraction, seed = unc.number('fraction', 0.0), unc.integer('seed', 0)
         unc.finish()
+        limits = parse_limits(top.get('actuator_limits'), source)
         top.finish()
         return Scenario(name=str(name), description=str(description), mission=mission,
                         controller=controller, vehicle=vehicle, disturbance=case,
-                        current=current, uncertainty=fraction, seed=seed, **timing)
+                        current=current, uncertainty=fraction, seed=seed, limits=limits,
+                        **timing)
     except ConfigError as err:
         message = str(err)
         raise ConfigError(message if message.startswith(source) else f'{source}: {message}') \

@@ -3,7 +3,8 @@ Closed-loop offline simulation: control period, integration step, zero-order hol
 
 The loop at every control instant t_k = k T_c is, in this order (the lockstep order of the ROS
 nodes): the supervisor updates sigma from the measured position (42)-(44); the controller
-computes (tau_u, tau_r) for the remaining way-points; the plant integrates with RK4 over
+computes (tau_u, tau_r) for the remaining way-points (clipped to the actuator limits, when
+given, as the controller node clips them); the plant integrates with RK4 over
 [t_k, t_k + T_c] in sub-steps of h with the command held constant.
 """
 
@@ -13,6 +14,7 @@ from typing import Optional
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.integrate import rk4_step
 from auv_smc_ros.core.smc import control_for_plan, ControllerConfig, ControlMode
+from auv_smc_ros.core.validation import ActuatorLimits, limit_command
 from auv_smc_ros.core.vehicle import dynamics, PlantParams, STATE_SIZE
 from auv_smc_ros.core.waypoints import Mission, WaypointSupervisor
 import numpy as np
@@ -74,7 +76,8 @@ class Trajectory:
 
 def simulate(mission: Mission, controller: ControllerConfig, plant: PlantParams,
              initial_state, duration: float, control_period: float,
-             integration_step: Optional[float] = None) -> Trajectory:
+             integration_step: Optional[float] = None,
+             limits: Optional[ActuatorLimits] = None) -> Trajectory:
     """
     Run the closed loop for ``duration`` seconds.
 
@@ -94,11 +97,16 @@ def simulate(mission: Mission, controller: ControllerConfig, plant: PlantParams,
         T_c [s]; the command is held over each period.
     integration_step : float, optional
         RK4 step h [s], a divisor of T_c (default T_c).
+    limits : ActuatorLimits, optional
+        Actuator limits: each command goes through
+        :func:`~auv_smc_ros.core.validation.limit_command` (clipping, and a zero wrench for a
+        non-finite one), the controller node's path. Default: the law's command unchanged.
 
     Returns
     -------
     Trajectory
-        Samples at t_k = k T_c, k = 0 .. round(duration / T_c).
+        Samples at t_k = k T_c, k = 0 .. round(duration / T_c); ``tau`` is the command
+        applied (after clipping).
 
     """
     n_sub = substeps(control_period, control_period if integration_step is None
@@ -117,12 +125,17 @@ def simulate(mission: Mission, controller: ControllerConfig, plant: PlantParams,
     sigma_log = np.empty(rows, dtype=np.int64)
     mode_log = np.empty(rows, dtype=np.int64)
     supervisor = WaypointSupervisor(mission)
+    clip = limits is not None and limits.active
     tau = np.zeros(2)
     for k in range(rows):
         t = t_log[k]
         sigma = supervisor.update(t, x[:2])
         out = control_for_plan(x, supervisor.plan, mission.final_radius, controller)
-        tau = np.array((out.tau_u, out.tau_r), dtype=float)
+        if clip:
+            command = limit_command(out.tau_u, out.tau_r, limits, out)
+            tau = np.array((command.tau_u, command.tau_r), dtype=float)
+        else:
+            tau = np.array((out.tau_u, out.tau_r), dtype=float)
         state_log[k] = x
         tau_log[k] = tau
         aux[k] = (out.e, out.beta, out.s1, out.s2)

@@ -196,6 +196,11 @@ def collapse_duplicates(points, tolerance: float = DUPLICATE_TOLERANCE
     return array[keep], dropped
 
 
+#: The limits' names: the fields of :class:`ActuatorLimits`, the controller node's parameters
+#: and the keys of a scenario's ``actuator_limits`` section.
+LIMIT_NAMES = ('max_surge_force', 'max_yaw_torque')
+
+
 def _limit(name: str, value: float) -> float:
     value = float(value)
     if math.isnan(value) or value < 0.0:
@@ -222,8 +227,18 @@ class ActuatorLimits:
 
     def __post_init__(self) -> None:
         """Validate (>= 0, not NaN) and store 0 as inf."""
-        for name in ('max_surge_force', 'max_yaw_torque'):
+        for name in LIMIT_NAMES:
             object.__setattr__(self, name, _limit(name, getattr(self, name)))
+
+    @property
+    def active(self) -> bool:
+        """Tell whether either limit is finite (else commands pass unchanged)."""
+        return math.isfinite(self.max_surge_force) or math.isfinite(self.max_yaw_torque)
+
+    def as_parameters(self) -> dict:
+        """Return the controller node's parameters (0.0 for no limit, as its defaults)."""
+        return {name: getattr(self, name) if math.isfinite(getattr(self, name)) else 0.0
+                for name in LIMIT_NAMES}
 
 
 class Command(NamedTuple):
