@@ -13,8 +13,8 @@ Matching rules (ARCHITECTURE.md, "Time"):
 * a ``wrench_cmd`` answers the ``odom`` with the same ``header.stamp``;
 * the plan in effect is the latest ``plan`` (nav_msgs/Path, remaining way-points, current
   first) whose ``header.stamp`` is not later than that stamp (the supervisor stamps a plan with
-  the odometry stamp that triggered it, and publishes it only when it changes); no plan yet or
-  an empty plan means hold (zero wrench);
+  the odometry stamp that triggered it: on every odometry in lockstep, only when it changes in
+  real time and on a vehicle); no plan yet or an empty plan means hold (zero wrench);
 * topics are matched by their last name component (``/auv/odom`` is an ``odom``); with several
   namespaces, ``--namespace`` chooses.
 
