@@ -1,8 +1,9 @@
 """
 Benchmarks of issue 6: the core laws, the offline loop, the batch, the ROS pipeline, the recorder.
 
-``python -m auv_smc_ros bench [--quick] [--out bench/results.json] [--only NAME,...]`` prints one
-table (figure, value, unit, reference, ratio, target, met?) and writes the figures as JSON.
+``python -m auv_smc_ros bench [--quick] [--out bench/results.json] [--only NAME,...]
+[--profile DIR]`` prints one table (figure, value, unit, reference, ratio, target, met?) and
+writes the figures as JSON; ``--profile`` also writes a pyinstrument profile of each item.
 The machines this runs on are shared and noisy, so every figure is measured in the same run as
 a reference figure and the table shows the ratio value / reference, which drifts less than the
 absolute value. The items (``--only`` names):
@@ -656,7 +657,8 @@ def bench_recorder(sizes: Sizes) -> Tuple[List[Figure], dict]:
 
 # -- driver ----------------------------------------------------------------------------------
 def run_bench(only: Optional[Sequence[str]] = None, quick: bool = False,
-              sizes: Optional[Sizes] = None, progress=None) -> dict:
+              sizes: Optional[Sizes] = None, progress=None,
+              profile_dir: Optional[str] = None) -> dict:
     """
     Run the items (all, or ``only``) and return the results (what ``results.json`` holds).
 
@@ -670,6 +672,12 @@ def run_bench(only: Optional[Sequence[str]] = None, quick: bool = False,
         Explicit sizes (the tests use tiny ones).
     progress : callable, optional
         ``progress(text)`` before each item.
+    profile_dir : str, optional
+        Profile each item with pyinstrument (a statistical profiler, 1 ms samples) and write
+        ``<item>.txt`` (the call tree) and ``<item>.html`` there. The batch item runs its
+        sizes in subprocesses, which the profile does not see (its campaign runs in-process
+        with one worker and is seen); the figures of a profiled run carry the profiler's
+        overhead, so profile and measure in separate runs.
 
     Returns
     -------
@@ -693,10 +701,11 @@ def run_bench(only: Optional[Sequence[str]] = None, quick: bool = False,
         if progress is not None:
             progress(name)
         started = time.perf_counter()
-        if name == 'batch':
-            rows, info = bench_batch(sizes, single_rate)
-        else:
-            rows, info = BENCHES[name](sizes)
+        with _profiled(profile_dir, name):
+            if name == 'batch':
+                rows, info = bench_batch(sizes, single_rate)
+            else:
+                rows, info = BENCHES[name](sizes)
         if name == 'offline':
             single_rate = info['closed_loop_steps_per_s']
         figures.extend(rows)
@@ -704,7 +713,8 @@ def run_bench(only: Optional[Sequence[str]] = None, quick: bool = False,
         timings[name] = time.perf_counter() - started
     return {
         'command': 'python -m auv_smc_ros bench' + (' --quick' if quick else '')
-                   + (f' --only {",".join(names)}' if only else ''),
+                   + (f' --only {",".join(names)}' if only else '')
+                   + (f' --profile {profile_dir}' if profile_dir else ''),
         'quick': bool(quick),
         'date': datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds'),
         'machine': {'python': platform.python_version(), 'platform': platform.platform(),
@@ -715,6 +725,31 @@ def run_bench(only: Optional[Sequence[str]] = None, quick: bool = False,
         'figures': [f.as_dict() for f in figures],
         'details': details,
     }
+
+
+class _profiled:
+    """Context manager: profile the block with pyinstrument into ``directory`` (or not)."""
+
+    def __init__(self, directory: Optional[str], name: str) -> None:
+        self.directory, self.name, self.profiler = directory, name, None
+
+    def __enter__(self) -> '_profiled':
+        if self.directory is not None:
+            from pyinstrument import Profiler
+            Path(self.directory).mkdir(parents=True, exist_ok=True)
+            self.profiler = Profiler(interval=0.001)
+            self.profiler.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.profiler is None:
+            return
+        self.profiler.stop()
+        base = Path(self.directory) / self.name
+        base.with_suffix('.txt').write_text(
+            self.profiler.output_text(unicode=False, color=False, show_all=False),
+            encoding='utf-8')
+        self.profiler.write_html(str(base.with_suffix('.html')))
 
 
 BENCHES = {'law': bench_law, 'offline': bench_offline, 'lockstep': bench_lockstep,
@@ -766,9 +801,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
     only = [s.strip() for s in args.only.split(',') if s.strip()] if args.only else None
     try:
         results = run_bench(only, args.quick, progress=lambda name: print(
-            f'bench: {name} ...', file=sys.stderr, flush=True))
+            f'bench: {name} ...', file=sys.stderr, flush=True), profile_dir=args.profile)
     except ValueError as err:
         print(f'error: {err}', file=sys.stderr)
+        return 2
+    except OSError as err:
+        print(f'error: cannot write the profile to {args.profile}: {err.strerror or err}',
+              file=sys.stderr)
         return 2
     print(format_table(results))
     out = Path(args.out)
@@ -788,6 +827,9 @@ def add_bench_command(subparsers) -> argparse.ArgumentParser:
                         help=f'results file (default {DEFAULT_OUT})')
     parser.add_argument('--only', metavar='NAME,...',
                         help=f'run only these items: {",".join(ITEMS)}')
+    parser.add_argument('--profile', metavar='DIR',
+                        help='profile each item with pyinstrument; write DIR/<item>.txt and '
+                             '.html (profile and measure in separate runs)')
     parser.set_defaults(func=cmd_bench)
     return parser
 

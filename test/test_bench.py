@@ -1,5 +1,6 @@
 """Smoke test of the benchmark code paths with tiny sizes: JSON structure and ratios, no timing."""
 
+import dataclasses
 import json
 
 from auv_smc_ros import bench
@@ -70,3 +71,24 @@ def test_unknown_item_and_cli(tmp_path, capsys):
     args = build_parser().parse_args(['bench', '--only', 'law', '--out',
                                       str(tmp_path / 'r.json')])
     assert args.only == 'law' and not args.quick
+
+
+def test_profile_writes_a_pyinstrument_call_tree_per_item(tmp_path, capsys):
+    profiles = tmp_path / 'profiles'
+    # Long enough (tens of ms) for a 1 ms sampling profiler to see each item.
+    sizes = dataclasses.replace(TINY, law_calls=3000, offline_seconds=2.0)
+    results = bench.run_bench(['law', 'offline'], sizes=sizes, profile_dir=str(profiles))
+    assert results['command'].endswith(f'--profile {profiles}')
+    assert sorted(p.name for p in profiles.iterdir()) == [
+        'law.html', 'law.txt', 'offline.html', 'offline.txt']
+    tree = (profiles / 'law.txt').read_text()
+    assert 'bench_law' in tree and 'offline' not in tree
+    assert 'bench_offline' in (profiles / 'offline.txt').read_text()
+    # A path that cannot be a directory: one line, exit status 2.
+    blocker = tmp_path / 'file'
+    blocker.write_text('')
+    from auv_smc_ros.cli import main
+    assert main(['bench', '--only', 'law', '--quick', '--profile', str(blocker),
+                 '--out', str(tmp_path / 'r.json')]) == 2
+    err = capsys.readouterr().err
+    assert err.strip().splitlines()[-1].startswith(f'error: cannot write the profile to {blocker}')
