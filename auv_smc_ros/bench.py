@@ -47,6 +47,7 @@ absolute value. The items (``--only`` names):
 """
 
 import argparse
+import contextlib
 from dataclasses import dataclass, fields
 import datetime
 import json
@@ -483,17 +484,18 @@ def idle_penalty(calls: int, idle_s: float = 0.01) -> dict:
     from nav_msgs.msg import Odometry
     state = np.array([1.0, 2.0, 0.1, 0.5, 0.0, 0.01])
     out = Odometry()
+    calls = max(1, calls)
     hot, cold = [], []
-    for _ in range(max(1, calls)):
+    for _ in range(calls):
         started = time.perf_counter()
         state_to_odometry(state, 0, out=out)
         hot.append(time.perf_counter() - started)
-    for _ in range(max(1, calls)):
+    for _ in range(calls):
         time.sleep(idle_s)
         started = time.perf_counter()
         state_to_odometry(state, 0, out=out)
         cold.append(time.perf_counter() - started)
-    return {'calls': max(1, calls), 'idle_s': idle_s,
+    return {'calls': calls, 'idle_s': idle_s,
             'hot_median_us': float(np.median(hot) * 1e6),
             'after_idle_median_us': float(np.median(cold) * 1e6)}
 
@@ -727,29 +729,24 @@ def run_bench(only: Optional[Sequence[str]] = None, quick: bool = False,
     }
 
 
-class _profiled:
-    """Context manager: profile the block with pyinstrument into ``directory`` (or not)."""
-
-    def __init__(self, directory: Optional[str], name: str) -> None:
-        self.directory, self.name, self.profiler = directory, name, None
-
-    def __enter__(self) -> '_profiled':
-        if self.directory is not None:
-            from pyinstrument import Profiler
-            Path(self.directory).mkdir(parents=True, exist_ok=True)
-            self.profiler = Profiler(interval=0.001)
-            self.profiler.start()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self.profiler is None:
-            return
-        self.profiler.stop()
-        base = Path(self.directory) / self.name
+@contextlib.contextmanager
+def _profiled(directory: Optional[str], name: str):
+    """Profile the block with pyinstrument into ``directory``/``name``.txt and .html (or not)."""
+    if directory is None:
+        yield
+        return
+    from pyinstrument import Profiler
+    Path(directory).mkdir(parents=True, exist_ok=True)
+    profiler = Profiler(interval=0.001)
+    profiler.start()
+    try:
+        yield
+    finally:
+        profiler.stop()
+        base = Path(directory) / name
         base.with_suffix('.txt').write_text(
-            self.profiler.output_text(unicode=False, color=False, show_all=False),
-            encoding='utf-8')
-        self.profiler.write_html(str(base.with_suffix('.html')))
+            profiler.output_text(unicode=False, color=False, show_all=False), encoding='utf-8')
+        profiler.write_html(str(base.with_suffix('.html')))
 
 
 BENCHES = {'law': bench_law, 'offline': bench_offline, 'lockstep': bench_lockstep,

@@ -73,14 +73,13 @@ def add_limit_arguments(parser: argparse.ArgumentParser) -> None:
 
 def limits_from_args(args: argparse.Namespace, scenario: Scenario):
     """Return the scenario's actuator limits with the command-line ones applied."""
-    from auv_smc_ros.core.validation import ActuatorLimits, LIMIT_NAMES
-    values = {name: getattr(scenario.limits, name) for name in LIMIT_NAMES}
-    for name in LIMIT_NAMES:
-        value = getattr(args, name, None)
-        if value is not None:
-            values[name] = value
+    from dataclasses import replace
+
+    from auv_smc_ros.core.validation import LIMIT_NAMES
+    given = {name: getattr(args, name) for name in LIMIT_NAMES
+             if getattr(args, name, None) is not None}
     try:
-        return ActuatorLimits(**values)
+        return replace(scenario.limits, **given)   # validated again by ActuatorLimits
     except ConfigError as err:
         raise CliError(f'invalid option: --{str(err).replace("_", "-")}') from None
 

@@ -18,7 +18,7 @@ Command: ``python -m auv_smc_ros campaign --mission both --runs 500 --workers 2 
 
 import argparse
 from concurrent.futures import as_completed, ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import json
 import math
 import multiprocessing
@@ -31,7 +31,7 @@ from auv_smc_ros.core.batch import simulate_scenario_seeds
 from auv_smc_ros.core.disturbances import DisturbanceCase, make_disturbance
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.scenario import load_scenario, Scenario
-from auv_smc_ros.core.validation import ActuatorLimits, LIMIT_NAMES
+from auv_smc_ros.core.validation import LIMIT_NAMES
 import numpy as np
 
 #: Scenarios of ``--mission``.
@@ -118,8 +118,7 @@ class CampaignConfig:
             limits = {name: getattr(self, name) for name in LIMIT_NAMES
                       if getattr(self, name) is not None}
             if limits:
-                current = {name: getattr(scenario.limits, name) for name in LIMIT_NAMES}
-                changes['limits'] = ActuatorLimits(**{**current, **limits})
+                changes['limits'] = replace(scenario.limits, **limits)
             return scenario.with_overrides(**changes)
         except ConfigError as err:
             raise CampaignError(f'invalid option: {err}') from None

@@ -222,10 +222,9 @@ def controller_source(*, scenario: Optional[str] = None, params_file=None,
     """
     import yaml
 
-    from auv_smc_ros.core.errors import ConfigError
     from auv_smc_ros.core.scenario import (
-        controller_from_parameters, load_scenario, parse_scenario)
-    from auv_smc_ros.core.validation import ActuatorLimits, LIMIT_NAMES
+        controller_from_parameters, load_scenario, parse_limits, parse_scenario)
+    from auv_smc_ros.core.validation import LIMIT_NAMES
     recorded = None
     record = (metadata or {}).get(METADATA_NAME, {})
     if SCENARIO_KEY in record:
@@ -244,11 +243,7 @@ def controller_source(*, scenario: Optional[str] = None, params_file=None,
         params, radius = load_params_file(params_file, node_name)
         limit_values = {name: params.pop(name) for name in LIMIT_NAMES if name in params}
         config = controller_from_parameters(params, source=str(params_file))
-        try:
-            limits = ActuatorLimits(**{name: _number(value, name, params_file)
-                                       for name, value in limit_values.items()})
-        except ConfigError as error:
-            raise RerunError(f'{params_file}: {error}') from None
+        limits = parse_limits(limit_values, str(params_file), where='')
         origin = f'parameter file {params_file}'
         if radius is None and recorded is not None:
             radius = recorded.mission.final_radius
@@ -266,12 +261,6 @@ def controller_source(*, scenario: Optional[str] = None, params_file=None,
     if not (math.isfinite(radius) and radius > 0):
         raise RerunError(f'final radius must be a finite number > 0, got {radius!r}')
     return ControllerSource(config, float(radius), origin, limits)
-
-
-def _number(value: Any, name: str, path) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise RerunError(f'{path}: {name} must be a number, got {value!r}')
-    return float(value)
 
 
 # -- topics ------------------------------------------------------------------------------------

@@ -256,20 +256,22 @@ def parse_controller(data: Any, vehicle: VehicleParams, source: str = '<controll
     return controller
 
 
-def parse_limits(data: Any, source: str = '<scenario>') -> ActuatorLimits:
+def parse_limits(data: Any, source: str = '<scenario>',
+                 where: str = 'actuator_limits') -> ActuatorLimits:
     """
     Validate a scenario's optional ``actuator_limits`` mapping.
 
     Keys ``max_surge_force`` [N] and ``max_yaw_torque`` [N m], each >= 0; 0, ``.inf`` or an
-    absent key means no limit (the controller node's parameters of the same names).
+    absent key means no limit (the controller node's parameters of the same names; with
+    ``where=''`` the errors name them bare, as in a parameter file).
     """
-    section = _Section(source, 'actuator_limits', data)
+    section = _Section(source, where, data)
     values = {}
     for key in LIMIT_NAMES:
         value = section.get(key, 0.0)
         if isinstance(value, bool) or not isinstance(value, (int, float)) \
                 or np.isnan(value) or value < 0:
-            raise ConfigError(f'{source}: {section.name(key)} must be a number >= 0 (0 or .inf: '
+            raise ConfigError(f'{source}: {section.name(key)} must be >= 0 (a number; 0 or .inf: '
                               f'no limit), got {value!r}')
         values[key] = float(value)
     section.finish()
