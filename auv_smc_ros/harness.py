@@ -196,8 +196,14 @@ class _Monitor(Node):
         self._keep(self.plan, data, 'plan')
 
 
-def _mission_complete(sim: SimulatorNode, supervisor: SupervisorNode) -> bool:
-    """Return True once the vehicle has settled on the final ball, or the goal has failed."""
+def _mission_complete(sim: SimulatorNode, supervisor: SupervisorNode,
+                      inside: bool = False) -> bool:
+    """
+    Return True once the vehicle has settled on the final ball, or the goal has failed.
+
+    Settled: at rest on the eps circle (the paper's DP law), or anywhere inside the ball with
+    ``inside`` (the fin-steered DP, which stops inside it).
+    """
     if supervisor.goal_failed:
         return True
     mission = supervisor.mission
@@ -206,8 +212,9 @@ def _mission_complete(sim: SimulatorNode, supervisor: SupervisorNode) -> bool:
     final = mission.waypoints[-1]
     x = sim.state
     distance = float(np.hypot(x[0] - final[0], x[1] - final[1]))
-    return (abs(distance - mission.final_radius) <= 0.01
-            and float(np.hypot(x[3], x[4])) <= 1e-3 and abs(float(x[5])) <= 1e-3)
+    placed = distance <= mission.final_radius if inside else \
+        abs(distance - mission.final_radius) <= 0.01
+    return (placed and float(np.hypot(x[3], x[4])) <= 1e-3 and abs(float(x[5])) <= 1e-3)
 
 
 class Harness:
@@ -599,7 +606,8 @@ class Harness:
         def hook(node: SimulatorNode) -> None:
             if not self.keep_samples:
                 node.latencies_s.clear()
-            if self.stop_when_complete and _mission_complete(node, self.supervisor):
+            if self.stop_when_complete and _mission_complete(
+                    node, self.supervisor, self.scenario.controller.dp.steerage_speed > 0.0):
                 node.stop(finished=True)
             elif until_s is not None and node.t >= until_s - 1e-12:
                 node.stop()

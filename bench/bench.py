@@ -36,6 +36,11 @@ absolute value. The items (``--only`` names):
     memory at two numbers of runs (flat: ratio near 1), and the wall time of a 100 000-run
     paper_waypoints campaign at 1 ms on two workers, extrapolated from the measured rate
     (target < 20 min).
+``allocator``
+    issue 11. ``ros_waypoints`` through the nodes with ``actuators: remus`` (the allocator
+    between the controller and a simulator that takes propeller and rudder set-points) against
+    the same run with ideal actuators (three nodes): lockstep steps per second (best of the
+    interleaved repeats) and the real-time latency (median, p99) and missed periods at 100 Hz.
 ``lockstep``
     closed-loop control steps per second through the simulator, supervisor and controller nodes
     (ros_waypoints, 20 s of sim time), with and without recording, for the EventsExecutor and
@@ -83,8 +88,8 @@ from auv_smc_ros.nodes.environment import dds_defaults
 import numpy as np
 
 #: The items in the order they run.
-ITEMS = ('law', 'current', 'offline', 'batch', 'scale', 'lockstep', 'realtime', 'load',
-         'recorder')
+ITEMS = ('law', 'current', 'offline', 'batch', 'scale', 'lockstep', 'realtime', 'allocator',
+         'load', 'recorder')
 #: Default output file.
 DEFAULT_OUT = Path('bench') / 'results.json'
 #: A 100 Hz control period [s].
@@ -117,6 +122,7 @@ class Sizes:
     executors: tuple = ('events', 'single')
     round_trips: int = 5000
     realtime_seconds: float = 60.0
+    allocator_realtime_seconds: float = 20.0   #: each real-time run of the ``allocator`` item
     idle_calls: int = 300
     load_vehicles: tuple = (1, 5, 10, 15, 25, 50)   #: fleet sizes of the ``load`` item
     load_seconds: float = 10.0             #: wall time each fleet runs (after a 1 s warm-up)
@@ -133,7 +139,8 @@ class Sizes:
                    scale_steps=1000, scale_campaign_runs=1000, scale_campaign_seconds=0.5,
                    scale_memory_runs=(1000, 5000),
                    lockstep_seconds=10.0, lockstep_repeats=1,
-                   round_trips=2000, realtime_seconds=10.0, load_vehicles=(1, 5, 10, 20),
+                   round_trips=2000, realtime_seconds=10.0, allocator_realtime_seconds=5.0,
+                   load_vehicles=(1, 5, 10, 20),
                    load_seconds=5.0, recorder_messages=20000,
                    recorder_live_messages=5000)
 
@@ -750,6 +757,61 @@ def bench_realtime(sizes: Sizes) -> Tuple[List[Figure], dict]:
     return figures, {'round_trip': trip, 'run': run, 'idle_penalty': idle}
 
 
+# -- 5b. the allocator in the loop ---------------------------------------------------------
+def allocator_runs(mode: str, seconds: float, actuators: str) -> dict:
+    """Run ros_waypoints through the nodes with ``actuators`` (remus: + the allocator)."""
+    from auv_smc_ros.core.scenario import load_scenario
+    from auv_smc_ros.harness import Harness
+    ros_environment()
+    scenario = load_scenario('ros_waypoints').with_overrides(duration=float(seconds),
+                                                             actuators=actuators)
+    with Harness(scenario, mode=mode, stop_when_complete=False) as harness:
+        result = harness.run()
+    out = {'actuators': actuators, 'mode': mode, 'steps': result.steps,
+           'wall_s': result.wall_time_s, 'steps_per_s': result.steps_per_second,
+           'missed_periods': int(result.missed_periods)}
+    latencies = np.asarray(result.latencies_s, dtype=float)
+    if mode == 'realtime' and latencies.size:
+        out.update(latency_median_ms=float(np.median(latencies) * 1e3),
+                   latency_p99_ms=float(np.percentile(latencies, 99) * 1e3))
+    return out
+
+
+def bench_allocator(sizes: Sizes) -> Tuple[List[Figure], dict]:
+    """
+    Lockstep steps/s and real-time latency with the allocator in the loop, against without.
+
+    ``ros_waypoints`` through the three nodes (ideal actuators) and through four (the
+    allocator between the controller and a simulator that takes propeller and rudder
+    set-points), interleaved, the best of the lockstep repeats; the real-time latency is from
+    odometry out to the simulator's command in, so with the allocator it includes one more hop.
+    """
+    plain, remus = [], []
+    for _ in range(sizes.lockstep_repeats):
+        plain.append(allocator_runs('lockstep', sizes.lockstep_seconds, 'ideal'))
+        remus.append(allocator_runs('lockstep', sizes.lockstep_seconds, 'remus'))
+    best_plain = max(plain, key=lambda d: d['steps_per_s'])
+    best_remus = max(remus, key=lambda d: d['steps_per_s'])
+    rt_plain = allocator_runs('realtime', sizes.allocator_realtime_seconds, 'ideal')
+    rt_remus = allocator_runs('realtime', sizes.allocator_realtime_seconds, 'remus')
+    secs = f'{sizes.allocator_realtime_seconds:g} s'
+    figures = [
+        Figure('allocator', 'lockstep with the allocator (remus)', best_remus['steps_per_s'],
+               'steps/s', best_plain['steps_per_s'], 'lockstep, ideal actuators (no allocator)'),
+        Figure('allocator', f'real-time latency median with the allocator ({secs})',
+               rt_remus.get('latency_median_ms', math.nan), 'ms',
+               rt_plain.get('latency_median_ms'), 'without (ideal actuators)'),
+        Figure('allocator', f'real-time latency p99 with the allocator ({secs})',
+               rt_remus.get('latency_p99_ms', math.nan), 'ms', rt_plain.get('latency_p99_ms'),
+               'without (ideal actuators)'),
+        Figure('allocator', f'missed periods with the allocator (of {rt_remus["steps"]})',
+               rt_remus['missed_periods'], '', rt_plain['missed_periods'],
+               'without (ideal actuators)'),
+    ]
+    return figures, {'lockstep': {'ideal': plain, 'remus': remus},
+                     'realtime': {'ideal': rt_plain, 'remus': rt_remus}}
+
+
 # -- 6. load ---------------------------------------------------------------------------------
 def fleet_processes(vehicles: int, seconds: float, processes: int) -> dict:
     """
@@ -1055,7 +1117,8 @@ def _profiled(directory: Optional[str], name: str):
 BENCHES = {'law': bench_law, 'current': bench_current, 'offline': bench_offline,
            'scale': bench_scale,
            'lockstep': bench_lockstep,
-           'realtime': bench_realtime, 'load': bench_load, 'recorder': bench_recorder}
+           'realtime': bench_realtime, 'allocator': bench_allocator, 'load': bench_load,
+           'recorder': bench_recorder}
 
 
 def _fmt(value) -> str:

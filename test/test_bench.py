@@ -18,6 +18,7 @@ TINY = bench.Sizes(law_calls=50, current_vehicles=3, current_seconds=0.05,
                    scale_campaign_runs=4, scale_campaign_seconds=0.02,
                    scale_memory_runs=(2, 4), scale_memory_seconds=0.02, lockstep_seconds=0.1,
                    executors=('events',), round_trips=20, realtime_seconds=0.3, idle_calls=5,
+                   allocator_realtime_seconds=0.3,
                    recorder_messages=60, recorder_live_messages=40, recorder_burst=10,
                    load_vehicles=(2,), load_seconds=0.5)
 
@@ -145,3 +146,14 @@ def test_load_item_runs_fleets_in_one_and_two_processes():
     for run in runs:
         assert run['steps'] > 0 and 0.0 <= run['missed_fraction'] <= 1.0
     assert set(results['details']['load']['kept']) == {1, 2}
+
+
+def test_allocator_item_compares_with_and_without_the_allocator():
+    results = bench.run_bench(['allocator'], sizes=TINY)
+    _check_rows(results, ['allocator'])
+    details = results['details']['allocator']
+    rows = {row['name']: row for row in results['figures']}
+    row = rows['lockstep with the allocator (remus)']
+    assert row['value'] == max(d['steps_per_s'] for d in details['lockstep']['remus'])
+    assert row['reference'] == max(d['steps_per_s'] for d in details['lockstep']['ideal'])
+    assert details['realtime']['remus']['actuators'] == 'remus'

@@ -297,10 +297,16 @@ def miss_summary(metrics: dict) -> List[str]:
     """Lines on missed way-points, a failed goal and the actuators' saturation."""
     lines = []
     if 'rudder_saturated_fraction' in metrics:
-        lines.append(f'  actuators: rudder saturated {metrics["rudder_saturated_fraction"]:.0%}, '
-                     f'propeller {metrics["rpm_saturated_fraction"]:.0%} of the time; yaw '
-                     f'moment asked {metrics["yaw_demand_rms"]:.2f} N m RMS, exerted '
+        line = (f'  actuators: rudder saturated {metrics["rudder_saturated_fraction"]:.0%}, '
+                f'propeller {metrics["rpm_saturated_fraction"]:.0%} of the time')
+        if 'yaw_exerted_rms' in metrics:     # offline: the plant's actual rudder moment
+            line += (f'; yaw moment asked {metrics["yaw_demand_rms"]:.2f} N m RMS, exerted '
                      f'{metrics["yaw_exerted_rms"]:.2f} N m RMS')
+        if 'delivered_rms_fraction_yaw' in metrics:   # through the allocator node
+            line += (f'; the allocator delivered {metrics["delivered_rms_fraction_surge"]:.0%} '
+                     f'of the surge force and {metrics["delivered_rms_fraction_yaw"]:.0%} of '
+                     'the yaw moment (RMS)')
+        lines.append(line)
     missed = metrics.get('missed_waypoints') or []
     if missed:
         lines.append(f'  MISSED way-point(s) (passed outside the ball): '
