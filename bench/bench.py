@@ -763,8 +763,11 @@ def allocator_runs(mode: str, seconds: float, actuators: str) -> dict:
     from auv_smc_ros.core.scenario import load_scenario
     from auv_smc_ros.harness import Harness
     ros_environment()
+    # infeasible: warn: the feasibility check refuses way-point 8 of the paper's mission for
+    # the REMUS rudder (docs/usage.md); the bench times the loop, so it flies it anyway.
     scenario = load_scenario('ros_waypoints').with_overrides(duration=float(seconds),
-                                                             actuators=actuators)
+                                                             actuators=actuators,
+                                                             infeasible='warn')
     with Harness(scenario, mode=mode, stop_when_complete=False) as harness:
         result = harness.run()
     out = {'actuators': actuators, 'mode': mode, 'steps': result.steps,

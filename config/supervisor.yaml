@@ -15,13 +15,17 @@
     recede_margin: 1.0         # [m] growth of the distance that counts as moving away
     max_failed_approaches: 3   # consecutive failed approaches -> goal failed, hold; 0: never
     # Feasibility of every goal (docs/usage.md, "Feasible missions"): the vehicle's envelope
-    # (python -m auv_smc_ros simulate ... prints it for a scenario); all 0: no check.
+    # (the harness sets it from the scenario: core/feasibility.py vehicle_envelope); all 0: no check.
     infeasible: refuse         # refuse | warn | adapt
     envelope:
       transit_speed: 0.5       # [m/s] commanded speed on the legs
-      turning_radius: 0.0      # [m] at the transit speed
+      turning_radius: 0.0      # [m] at the transit speed (turning trial: tactical diameter - transfer)
+      advance: 0.0             # [m] turning trial: run ahead by 90 deg of turn; 0: = the radius
+      transfer: 0.0            # [m] turning trial: run sideways by 90 deg; 0: = the radius
       final_speed: 0.5         # [m/s] on the last leg (DP)
       final_turning_radius: 0.0
+      final_advance: 0.0
+      final_transfer: 0.0
       stopping_distance: 0.0   # [m] from the final speed
       max_speed: 0.0           # [m/s] top speed through the water; 0: no limit
     declared_current: []       # [speed m/s, direction deg]

@@ -187,7 +187,8 @@ def test_the_actuated_plant_in_a_current_sees_the_water_speed():
 
 def test_simulate_and_batch_agree_bit_for_bit_with_actuators():
     scenario = load_scenario('ros_waypoints').with_overrides(
-        actuators='remus', duration=12.0, uncertainty=0.2, current=(0.2, 90.0))
+        actuators='remus', duration=12.0, uncertainty=0.2, current=(0.2, 90.0),
+        infeasible='warn')
     vehicles = [scenario.with_overrides(seed=s).true_vehicle() for s in (0, 1)]
     plant = scenario.plant()
     batch = simulate_batch(scenario.mission, scenario.controller, vehicles, plant.disturbance,
@@ -206,7 +207,8 @@ def test_simulate_and_batch_agree_bit_for_bit_with_actuators():
 
 
 def test_ros_waypoints_through_the_actuators_shows_the_fin_envelope():
-    scenario = load_scenario('ros_waypoints').with_overrides(actuators='remus', duration=60.0)
+    scenario = load_scenario('ros_waypoints').with_overrides(actuators='remus', duration=60.0,
+                                                             infeasible='warn')
     trajectory = scenario.run()
     assert trajectory.actuators.shape == (trajectory.t.size, len(ACTUATOR_COLUMNS))
     act = trajectory.actuators

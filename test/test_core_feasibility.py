@@ -3,13 +3,15 @@
 import math
 
 from auv_smc_ros.core.actuators import (actuated_dynamics, ActuatedPlant,
-                                        initial_actuator_state, RemusActuators)
+                                        initial_actuator_state, RemusActuators, steady_rpm)
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.feasibility import (adapt_mission, apply_policy, check_mission, Envelope,
                                           InfeasibleMissionError, InfeasiblePolicy,
                                           steady_turn_rate, stopping_distance, top_speed,
-                                          turning_radius, vehicle_envelope)
+                                          turn_geometry, TurnGeometry, turning_radius,
+                                          turning_trial, vehicle_envelope)
 from auv_smc_ros.core.integrate import rk4_step
+from auv_smc_ros.core.metrics import trajectory_metrics
 from auv_smc_ros.core.scenario import config_dir, load_actuator_file, load_scenario
 from auv_smc_ros.core.vehicle import PlantParams, VehicleParams
 from auv_smc_ros.core.waypoints import Mission
@@ -121,22 +123,109 @@ def test_ideal_actuators_pass_every_mission_and_the_paper_runs_are_unchanged():
 
 
 def test_the_paper_missions_through_the_remus_actuators():
-    # Prestero's rudder turns this plant in 2.3 m at 0.5 m/s: the paper's balls pass; the
-    # rudder of Fossen's model (14.5 m) does not, and the mission is refused by default.
+    # Prestero's rudder turns this plant in 3.1 m at 0.5 m/s once its manoeuvre is counted:
+    # way-point 8 (a 90 deg turn 3 m after p_7) needs a 2.2 m ball, the mission is refused by
+    # default; the DP mission passes. Fossen's model's rudder (15 m) fails five balls.
     scenario = load_scenario('paper_waypoints').with_overrides(actuators='remus')
-    assert scenario.feasibility()[1] == []
+    with pytest.raises(InfeasibleMissionError) as err:
+        scenario.run()
+    assert len(err.value.details) == 1 and err.value.details[0].startswith(
+        'way-point 8 (18, 16): ball 1 m needs 2.17 m: the vehicle turns in 3.13 m at 0.5 m/s')
+    assert load_scenario('paper_dp').with_overrides(actuators='remus').feasibility()[1] == []
     weak = scenario.with_overrides(actuator_model=FOSSEN)
     with pytest.raises(InfeasibleMissionError) as err:
         weak.run()
-    assert len(err.value.details) == 4
+    assert [line.split(' (')[0] for line in err.value.details] == [
+        'way-point 4', 'way-point 5', 'way-point 7', 'way-point 8', 'way-point 9']
     assert weak.with_overrides(infeasible='warn').feasibility()[0] == weak.with_overrides(
         infeasible='warn')
+    with pytest.raises(InfeasibleMissionError):
+        load_scenario('paper_dp').with_overrides(actuators='remus', actuator_model=FOSSEN).run()
+
+
+def test_the_ball_the_check_refuses_is_one_the_vehicle_misses():
+    # Flown anyway (warn) through Prestero's rudder: p_8, the refused ball, is passed outside
+    # it (closest approach about 2 m, the check's need 2.17 m); p_5 is missed too (the check's
+    # need 0.94 m: it enters p_4 late, off the leg, which a per-point check does not see).
+    scenario = load_scenario('paper_waypoints').with_overrides(
+        actuators='remus', infeasible='warn', control_period=0.05, duration=90.0)
+    flown, lines = scenario.feasibility()
+    assert len(lines) == 1 and 'way-point 8' in lines[0]
+    trajectory = flown.run()
+    closest = np.hypot(trajectory.state[:, 0] - 18.0, trajectory.state[:, 1] - 16.0).min()
+    assert 1.5 < closest < 2.5
+    metrics = trajectory_metrics(trajectory)
+    assert 7 in metrics['missed_waypoints']
+    assert metrics['time_to_ball'] is not None        # and the run ends: the final ball
+
+
+def test_the_turning_trial_is_the_plants_own_turn():
+    # The manoeuvre the check turns on, integrated again here with a finer step: advance,
+    # transfer and tactical diameter of the rudder hard over from a straight run at 0.5 m/s.
+    trial = turning_trial(0.5, VEHICLE, PRESTERO)
+    plant = ActuatedPlant(PlantParams(VEHICLE), PRESTERO)
+    rpm = steady_rpm(0.5, -VEHICLE.X_u * 0.5, PRESTERO)
+    xa = np.array([0.0, 0.0, 0.0, 0.5, 0.0, 0.0, rpm, 0.0])
+    cmd = np.array([rpm, PRESTERO.rudder.max_angle])
+    at = {}
+    for k in range(6000):
+        xa = rk4_step(actuated_dynamics, k * 0.01, xa, cmd, 0.01, plant)
+        for angle in (0.5 * math.pi, math.pi):
+            if angle not in at and abs(xa[2]) >= angle:
+                at[angle] = (abs(xa[0]), abs(xa[1]))
+        if len(at) == 2:
+            break
+    assert trial.advance == pytest.approx(at[0.5 * math.pi][0], abs=0.01)
+    assert trial.transfer == pytest.approx(at[0.5 * math.pi][1], abs=0.01)
+    assert trial.tactical_diameter == pytest.approx(at[math.pi][1], abs=0.01)
+    # The transient widens the steady circle (2.28 m): advance 4.8 m, the circle 3.1 m.
+    assert trial.advance > 2.0 * turning_radius(0.5, VEHICLE, PRESTERO)
+    geometry = turn_geometry(0.5, VEHICLE, PRESTERO)
+    assert geometry.radius == pytest.approx(trial.tactical_diameter - trial.transfer)
+    assert (geometry.advance, geometry.transfer) == (trial.advance, trial.transfer)
+    # No turn at rest, none needed with ideal actuators; a torque limit gives a trial.
+    assert turning_trial(0.0, VEHICLE, PRESTERO) is None
+    assert turning_trial(0.5, VEHICLE) is None
+    assert turning_trial(0.5, VEHICLE, max_yaw_torque=0.5).tactical_diameter > 0.0
+
+
+def test_turn_geometry_falls_back_to_the_circle_where_the_trial_tells_nothing():
+    # Above about 0.64 m/s the open-loop plant spins out (the trial turns tighter than the
+    # steady circle): the steady circle is used; the laws' turn rate wins when it is wider.
+    assert turn_geometry(1.5, VEHICLE, PRESTERO) == TurnGeometry(
+        turning_radius(1.5, VEHICLE, PRESTERO))
+    assert turn_geometry(1.5, VEHICLE, PRESTERO, turn_rate=0.05) == TurnGeometry(30.0)
+    assert turn_geometry(0.5, VEHICLE) == TurnGeometry(0.0)
+    assert turn_geometry(0.0, VEHICLE, PRESTERO) == TurnGeometry(math.inf)
+
+
+def test_an_instantaneous_turn_is_the_manoeuvre_with_advance_and_transfer_equal_to_r():
+    # A = T = R is the circle centred at (0, R): the same needs as the plain circle.
+    plain = Envelope(1.0, turning_radius=10.0, final_speed=1.0, final_turning_radius=10.0)
+    explicit = Envelope(1.0, turning_radius=10.0, final_speed=1.0, final_turning_radius=10.0,
+                        advance=10.0, transfer=10.0, final_advance=10.0, final_transfer=10.0)
+    mission = Mission(np.array([[3.0, 4.0], [9.0, 1.0], [-4.0, -6.0]]), 1.0, 0.5)
+    needs = [[(p.index, p.needed)
+              for p in check_mission(mission, envelope, (0, 0, 0.3), (0.1, 0.2))]
+             for envelope in (plain, explicit)]
+    assert needs[0] == needs[1] and len(needs[0]) >= 1
+    # A later turn (advance 15 m) needs more for a point abeam, nothing for a point ahead.
+    late = Envelope(1.0, turning_radius=10.0, final_speed=1.0, final_turning_radius=10.0,
+                    advance=15.0, transfer=10.0, final_advance=15.0, final_transfer=10.0)
+    abeam = Mission(np.array([[8.0, 6.0]]), 1.0, 1.0)
+    assert check_mission(abeam, late, (0, 0, 0), None)[0].needed > (
+        check_mission(abeam, plain, (0, 0, 0), None)[0].needed)
+    assert check_mission(Mission(np.array([[40.0, 0.5]]), 1.0, 1.0), late, (0, 0, 0),
+                         None) == []
+    with pytest.raises(ConfigError, match='feasibility.advance'):
+        Envelope(1.0, turning_radius=1.0, advance=math.inf)
 
 
 def test_envelope_of_a_scenario():
     scenario = load_scenario('ros_waypoints').with_overrides(actuators='remus')
     envelope = vehicle_envelope(scenario.vehicle, scenario.controller, scenario.remus)
-    assert envelope.turning_radius == pytest.approx(2.28, abs=0.01)
+    assert envelope.turning_radius == pytest.approx(3.13, abs=0.01)
+    assert (envelope.advance, envelope.transfer) == pytest.approx((4.76, 2.85), abs=0.01)
     assert envelope.source == 'REMUS propeller and rudder'
     with pytest.raises(ConfigError, match='feasibility.turning_radius'):
         Envelope(1.0, turning_radius=-1.0)
@@ -148,15 +237,15 @@ def test_simulate_refuses_with_one_line_per_way_point_and_exit_2(capsys):
                  '--actuator-model', 'remus100_actuators_fossen', '--duration', '1'])
     assert code == 2
     err = capsys.readouterr().err.splitlines()
-    assert len(err) == 5 and err[0].startswith('simulate: error: scenario paper_waypoints '
-                                               'refused: 4 way-point')
+    assert len(err) == 6 and err[0].startswith('simulate: error: scenario paper_waypoints '
+                                               'refused: 5 way-point')
     assert all(line.startswith('simulate: error: way-point') for line in err[1:])
     code = main(['simulate', '--scenario', 'paper_waypoints', '--actuators', 'remus',
                  '--actuator-model', 'remus100_actuators_fossen', '--duration', '1',
                  '--control-period', '0.01', '--infeasible', 'adapt'])
     assert code == 0
     err = capsys.readouterr().err
-    assert 'adapted: acceptance_radius 1 -> 3.59 m' in err
+    assert 'adapted: acceptance_radius 1 -> 4.40 m, final_radius 0.5 -> 0.78 m' in err
 
 
 def test_campaign_applies_the_check(tmp_path):

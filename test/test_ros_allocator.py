@@ -180,7 +180,7 @@ def test_remus_simulator_refuses_bad_set_points_and_publishes_actuator_states(ro
 
 def test_lockstep_through_the_allocator_equals_offline():
     scenario = load_scenario('ros_waypoints').with_overrides(
-        actuators='remus', duration=12.0, current=(0.2, 90.0))
+        actuators='remus', duration=12.0, current=(0.2, 90.0), infeasible='warn')
     with Harness(scenario) as harness:
         result = harness.run()
         metrics = result.metrics
@@ -232,6 +232,6 @@ def test_mission_command_refuses_an_infeasible_scenario_with_one_line_per_way_po
                  '--actuator-model', 'remus100_actuators_fossen', '--duration', '5'])
     assert code == 2
     lines = [line for line in capsys.readouterr().err.splitlines() if 'error' in line]
-    assert lines[0].startswith('mission: error: scenario ros_waypoints refused: 4 way-point')
+    assert lines[0].startswith('mission: error: scenario ros_waypoints refused: 5 way-point')
     assert [line.split(':')[2].split('(')[0].strip() for line in lines[1:]] == [
-        'way-point 4', 'way-point 5', 'way-point 7', 'way-point 8']
+        'way-point 4', 'way-point 5', 'way-point 7', 'way-point 8', 'way-point 9']

@@ -12,10 +12,17 @@ entered from the previous leg (:func:`check_mission`):
   point outside the turning circle on its side is reached by a turn and a straight line (the
   Dubins geometry); a point inside it is not: the vehicle would pass beside it and come round
   again. The ball of radius eps is enterable when its nearest point is outside the circle,
-  ``|p - c| >= R - eps`` with c the circle's centre: it needs ``eps >= R - |p - c|``;
-* a declared current V_c carries the vehicle ``|V_c| theta R / u`` while it turns through the
-  angle theta at speed u: the ball needs that much more (a conservative bound: all the drift
-  taken against the vehicle);
+  ``|p - c| >= R - eps`` with c the circle's centre: it needs ``eps >= R - |p - c|`` (or, for
+  a point ahead, its distance from the entry line, when that is less: no turn at all);
+* a vehicle does not turn on its steady circle at once: the rudder slews, the sway and the yaw
+  rate build up. The circle is that of the model's **turning-circle manoeuvre**
+  (:func:`turning_trial`, the IMO turning test: rudder hard over from a straight run): radius
+  ``R = D - T`` (tactical diameter less transfer, at least the steady radius), centre
+  ``(A - R, T)`` in the entry frame (A the advance, T the transfer at 90 deg of heading
+  change); for an instantaneous turn ``A = T = R`` and the centre is ``(0, R)``;
+* a declared current V_c carries the vehicle ``|V_c| (theta R + A - R) / u`` while it turns
+  through the angle theta at speed u: the ball needs that much more (a conservative bound: all
+  the drift taken against the vehicle);
 * the final ball must also hold the stopping distance from the approach speed (the vehicle
   enters it and stops inside: ``2 eps_n >= stopping distance``), and the vehicle must be able
   to stem the declared current (its top speed through the water above the current's speed).
@@ -27,19 +34,25 @@ radius it needs, what the vehicle can do), warn and fly it, or adapt it (enlarge
 what is flyable, reported).
 
 Where it stops: the entry heading is the previous leg's (a vehicle that was already turning or
-was pushed off the leg may do better or worse), the turn is a circle at the steady turn rate
-(the servo and the speed change while turning are ignored), and the check is per point (a
-sequence of tight points is judged point by point).
+was pushed off the leg, or that entered the previous ball late after a struggle, may do better
+or worse), the turn is the open-loop manoeuvre of the nominal vehicle in still water (a
+closed-loop law turns no tighter, the uncertain plant may), and the check is per point (a
+sequence of tight points is judged point by point). Above the speed at which the plant is
+directionally unstable the open-loop manoeuvre spins out and tells nothing: the steady circle
+(or the laws' turn rate) is used there.
 """
 
 from dataclasses import dataclass, replace
 import enum
+import functools
 import math
-from typing import List, Optional, Sequence, Tuple
+from typing import List, NamedTuple, Optional, Sequence, Tuple
 
-from auv_smc_ros.core.actuators import actuator_wrench, RemusActuators
+from auv_smc_ros.core.actuators import (actuated_dynamics, ActuatedPlant, actuator_wrench,
+                                        RemusActuators, steady_rpm)
 from auv_smc_ros.core.errors import ConfigError
-from auv_smc_ros.core.vehicle import VehicleParams
+from auv_smc_ros.core.integrate import rk4_step
+from auv_smc_ros.core.vehicle import dynamics, PlantParams, VehicleParams
 from auv_smc_ros.core.waypoints import Mission
 import numpy as np
 
@@ -92,6 +105,12 @@ class Envelope:
         Top speed through the water [m/s] (inf: no limit).
     source : str
         How the radii were obtained (for the reports).
+    advance, transfer : float
+        The turning-circle manoeuvre at the transit speed [m] (:func:`turning_trial`): forward
+        and lateral distance run by 90 deg of heading change; 0 (default): an instantaneous
+        turn on the circle (A = T = turning_radius).
+    final_advance, final_transfer : float
+        The same at the final speed [m].
 
     """
 
@@ -102,14 +121,22 @@ class Envelope:
     stopping_distance: float = 0.0
     max_speed: float = math.inf
     source: str = 'ideal actuators'
+    advance: float = 0.0
+    transfer: float = 0.0
+    final_advance: float = 0.0
+    final_transfer: float = 0.0
 
     def __post_init__(self) -> None:
         """Validate every value (finite, or inf for the limits), naming the field."""
         for name in ('transit_speed', 'turning_radius', 'final_speed', 'final_turning_radius',
-                     'stopping_distance', 'max_speed'):
+                     'stopping_distance', 'max_speed', 'advance', 'transfer', 'final_advance',
+                     'final_transfer'):
             value = float(getattr(self, name))
             if math.isnan(value) or value < 0:
                 raise ConfigError(f'feasibility.{name} must be >= 0, got {value!r}')
+            if name in ('advance', 'transfer', 'final_advance', 'final_transfer') and \
+                    math.isinf(value):
+                raise ConfigError(f'feasibility.{name} must be finite, got {value!r}')
             object.__setattr__(self, name, value)
 
     @property
@@ -165,6 +192,110 @@ def turning_radius(speed: float, vehicle: VehicleParams,
     if rate == math.inf or speed == 0.0:
         return 0.0
     return float(speed) / rate
+
+
+class TurningTrial(NamedTuple):
+    """The turning-circle manoeuvre of a model (the IMO turning test), entry frame [m, s]."""
+
+    advance: float              #: forward distance run by 90 deg of heading change
+    transfer: float             #: lateral distance at 90 deg
+    tactical_diameter: float    #: lateral distance at 180 deg
+    time_90: float              #: time to 90 deg
+    time_180: float             #: time to 180 deg
+
+
+@functools.lru_cache(maxsize=64)
+def turning_trial(speed: float, vehicle: VehicleParams,
+                  actuators: Optional[RemusActuators] = None,
+                  max_yaw_torque: float = math.inf, step: float = 0.05,
+                  max_time: float = 600.0) -> Optional[TurningTrial]:
+    """
+    Fly the turning-circle manoeuvre of the plant (2): rudder hard over from a straight run.
+
+    The nominal vehicle runs straight at ``speed`` through still water (propeller at the rpm
+    that holds it, :func:`~auv_smc_ros.core.actuators.steady_rpm`), then the rudder is put hard
+    over (the servo's lag and rate limit included) with the propeller held; with ideal actuators
+    a step of ``max_yaw_torque`` with the surge force of the straight run. The advance and
+    transfer at 90 deg and the tactical diameter at 180 deg of heading change are what a vehicle
+    team measures in a turning trial (and can give the supervisor as ``envelope.*``).
+
+    Returns
+    -------
+    TurningTrial or None
+        None when the heading has not changed by 180 deg within ``max_time`` [s] or the speed
+        is 0 (no turn), or with ideal actuators and no torque limit (turns on the spot).
+
+    """
+    u = float(speed)
+    if u <= 0.0 or (actuators is None and not math.isfinite(max_yaw_torque)):
+        return None
+    tau_u = -vehicle.X_u * u
+    if actuators is not None:
+        rpm = steady_rpm(u, tau_u, actuators)
+        params = ActuatedPlant(PlantParams(vehicle), actuators)
+        model = actuated_dynamics
+        state = np.array([0.0, 0.0, 0.0, u, 0.0, 0.0, rpm, 0.0])
+        command = np.array([rpm, actuators.rudder.max_angle])
+    else:
+        params, model = PlantParams(vehicle), dynamics
+        state = np.array([0.0, 0.0, 0.0, u, 0.0, 0.0])
+        command = np.array([tau_u, float(max_yaw_torque)])
+    at_90 = None
+    for k in range(int(round(max_time / step))):
+        previous = state
+        state = rk4_step(model, k * step, state, command, step, params)
+        turned = abs(float(state[2]))
+        if at_90 is None and turned >= 0.5 * math.pi:
+            at_90 = _crossing(previous, state, 0.5 * math.pi, (k + 1) * step, step)
+        if turned >= math.pi:
+            at_180 = _crossing(previous, state, math.pi, (k + 1) * step, step)
+            return TurningTrial(abs(at_90[0]), abs(at_90[1]), abs(at_180[1]), at_90[2],
+                                at_180[2])
+        if not np.all(np.isfinite(state)):
+            return None
+    return None
+
+
+def _crossing(before: np.ndarray, after: np.ndarray, heading: float, t_after: float,
+              step: float) -> Tuple[float, float, float]:
+    """Position and time at which |psi| crosses ``heading``, linear between two samples."""
+    a, b = abs(float(before[2])), abs(float(after[2]))
+    w = 1.0 if b == a else (heading - a) / (b - a)
+    return (float(before[0] + w * (after[0] - before[0])),
+            float(before[1] + w * (after[1] - before[1])), t_after - (1.0 - w) * step)
+
+
+class TurnGeometry(NamedTuple):
+    """The circle the check turns on: radius and the manoeuvre's advance and transfer [m]."""
+
+    radius: float
+    advance: float = 0.0        #: 0: an instantaneous turn (= radius)
+    transfer: float = 0.0       #: 0: = radius
+
+
+def turn_geometry(speed: float, vehicle: VehicleParams,
+                  actuators: Optional[RemusActuators] = None,
+                  max_yaw_torque: float = math.inf, turn_rate: float = 0.0) -> TurnGeometry:
+    """
+    Return the turn the check assumes at ``speed`` (module docstring).
+
+    The manoeuvre's circle (radius ``D - T``, advance, transfer of :func:`turning_trial`)
+    when it is wider than the steady circle of :func:`turning_radius`; the steady circle (or
+    the laws' ``turn_rate``, whichever is wider) when the laws' rate limit sets the turn, or
+    when the manoeuvre turns tighter than the steady circle: a directionally unstable plant,
+    whose open-loop turn spins out.
+    """
+    steady = turning_radius(speed, vehicle, actuators, max_yaw_torque)
+    limited = turning_radius(speed, vehicle, actuators, max_yaw_torque, turn_rate)
+    if limited in (0.0, math.inf):
+        return TurnGeometry(limited)
+    trial = turning_trial(float(speed), vehicle, actuators, float(max_yaw_torque))
+    if trial is None:
+        return TurnGeometry(limited)
+    radius = trial.tactical_diameter - trial.transfer
+    if radius < steady or limited > radius:
+        return TurnGeometry(limited)
+    return TurnGeometry(radius, max(trial.advance, radius), trial.transfer)
 
 
 def stopping_distance(speed: float, vehicle: VehicleParams,
@@ -256,8 +387,8 @@ def vehicle_envelope(vehicle: VehicleParams, controller, actuators=None,
     wp, dp = controller.waypoint, controller.dp
     transit_rate = getattr(wp, 'turn_rate', 0.0)
     final_rate = getattr(dp, 'turn_rate', 0.0)
-    radius = turning_radius(wp.u_d, vehicle, actuators, max_torque, transit_rate)
-    final = turning_radius(dp.c1, vehicle, actuators, max_torque, final_rate)
+    transit = turn_geometry(wp.u_d, vehicle, actuators, max_torque, transit_rate)
+    final = turn_geometry(dp.c1, vehicle, actuators, max_torque, final_rate)
     if actuators is not None:
         source = 'REMUS propeller and rudder'
     elif math.isfinite(max_torque) or math.isfinite(max_force):
@@ -266,9 +397,10 @@ def vehicle_envelope(vehicle: VehicleParams, controller, actuators=None,
         source = 'ideal actuators'
     if transit_rate > 0.0 or final_rate > 0.0:
         source += ', turn rate of the laws'
-    return Envelope(wp.u_d, radius, dp.c1, final,
+    return Envelope(wp.u_d, transit.radius, dp.c1, final.radius,
                     stopping_distance(dp.c1, vehicle, actuators, max_force),
-                    top_speed(vehicle, actuators, max_force), source)
+                    top_speed(vehicle, actuators, max_force), source,
+                    transit.advance, transit.transfer, final.advance, final.transfer)
 
 
 @dataclass(frozen=True)
@@ -294,7 +426,7 @@ def _unit(vector) -> Optional[np.ndarray]:
     return None if norm == 0.0 else np.asarray(vector, dtype=float) / norm
 
 
-def _turn_need(start: np.ndarray, heading: np.ndarray, point: np.ndarray, radius: float,
+def _turn_need(start: np.ndarray, heading: np.ndarray, point: np.ndarray, turn: TurnGeometry,
                speed: float, drift: float) -> Tuple[float, float]:
     """Radius a ball at ``point`` needs, entered after a turn from (start, heading)."""
     offset = point - start
@@ -304,14 +436,18 @@ def _turn_need(start: np.ndarray, heading: np.ndarray, point: np.ndarray, radius
     along = float(np.dot(offset, heading))
     cross = float(heading[0] * offset[1] - heading[1] * offset[0])
     angle = math.atan2(abs(cross), along)               # how far the vehicle has to turn
+    radius = turn.radius
     if radius == 0.0:
         return 0.0, angle
-    side = 1.0 if cross >= 0.0 else -1.0
-    normal = side * np.array([-heading[1], heading[0]])
-    centre = start + radius * normal
-    need = radius - float(np.hypot(*(point - centre)))
+    advance = turn.advance or radius
+    transfer = turn.transfer or radius
+    # In the entry frame (x ahead, y to the point's side) the circle's centre is
+    # (advance - R, transfer); ahead of the entry the vehicle may also run straight on.
+    need = radius - math.hypot(along - (advance - radius), abs(cross) - transfer)
+    if along >= 0.0:
+        need = min(need, abs(cross))
     if drift > 0.0 and speed > 0.0:
-        need += drift * angle * radius / speed
+        need += drift * (angle * radius + max(advance - radius, 0.0)) / speed
     return max(need, 0.0), angle
 
 
@@ -349,7 +485,10 @@ def check_mission(mission: Mission, envelope: Envelope, start: Optional[Sequence
     for j in range(mission.n):
         final = j == mission.n - 1
         ball = mission.radius(j)
-        radius = envelope.final_turning_radius if final else envelope.turning_radius
+        turn = TurnGeometry(envelope.final_turning_radius, envelope.final_advance,
+                            envelope.final_transfer) if final else TurnGeometry(
+            envelope.turning_radius, envelope.advance, envelope.transfer)
+        radius = turn.radius
         speed = envelope.final_speed if final else envelope.transit_speed
         reasons = []
         needed = 0.0
@@ -359,11 +498,13 @@ def check_mission(mission: Mission, envelope: Envelope, start: Optional[Sequence
             needed = math.inf
             reasons.append(f'the vehicle cannot turn at {speed:g} m/s')
         else:
-            need, _ = _turn_need(position, heading, points[j], radius, speed, drift)
+            need, _ = _turn_need(position, heading, points[j], turn, speed, drift)
             if need > ball:
                 needed = need
+                manoeuvre = (f', advance {turn.advance:.2f} m, transfer {turn.transfer:.2f} m'
+                             if turn.advance else '')
                 reasons.append(f'the vehicle turns in {radius:.2f} m at {speed:g} m/s '
-                               f'({envelope.source})'
+                               f'({envelope.source}{manoeuvre})'
                                + (f', carried by the {drift:g} m/s current' if drift else ''))
         if final:
             if envelope.stopping_distance > 2.0 * ball:
@@ -436,4 +577,5 @@ def apply_policy(mission: Mission, problems: Sequence[Problem], policy: Infeasib
 
 __all__ = ['adapt_mission', 'apply_policy', 'check_mission', 'Envelope',
            'InfeasibleMissionError', 'InfeasiblePolicy', 'Problem', 'steady_turn_rate',
-           'stopping_distance', 'top_speed', 'turning_radius', 'vehicle_envelope']
+           'stopping_distance', 'top_speed', 'turn_geometry', 'TurnGeometry', 'turning_radius',
+           'turning_trial', 'TurningTrial', 'vehicle_envelope']

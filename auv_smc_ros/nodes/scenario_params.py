@@ -87,8 +87,12 @@ def envelope_parameters(scenario: Scenario) -> Dict[str, object]:
         'infeasible': scenario.infeasible.value,
         'envelope.transit_speed': envelope.transit_speed,
         'envelope.turning_radius': envelope.turning_radius,
+        'envelope.advance': envelope.advance,
+        'envelope.transfer': envelope.transfer,
         'envelope.final_speed': envelope.final_speed,
         'envelope.final_turning_radius': envelope.final_turning_radius,
+        'envelope.final_advance': envelope.final_advance,
+        'envelope.final_transfer': envelope.final_transfer,
         'envelope.stopping_distance': envelope.stopping_distance,
         'envelope.max_speed': 0.0 if envelope.max_speed == float('inf') else envelope.max_speed,
         'declared_current': [] if scenario.current is None

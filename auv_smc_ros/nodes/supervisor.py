@@ -95,7 +95,9 @@ class SupervisorSettings:
             float(values['envelope.final_speed']),
             float(values['envelope.final_turning_radius']),
             float(values['envelope.stopping_distance']),
-            math.inf if max_speed == 0.0 else max_speed, 'envelope parameters')
+            math.inf if max_speed == 0.0 else max_speed, 'envelope parameters',
+            float(values['envelope.advance']), float(values['envelope.transfer']),
+            float(values['envelope.final_advance']), float(values['envelope.final_transfer']))
         current = [float(v) for v in values['declared_current']]
         if current and len(current) != 2:
             raise ValueError(f'declared_current must be [] or [speed, direction_deg], got '
@@ -138,11 +140,21 @@ SPECS = [
               'cannot enter (the envelope.* parameters): refuse (keep the mission in progress), '
               'warn (fly it) or adapt (enlarge the balls)'),
     ParamSpec('envelope.transit_speed', 0.5, 'commanded speed on the legs [m/s]', 0.0, 100.0),
-    ParamSpec('envelope.turning_radius', 0.0, 'minimum turning radius at the transit speed '
-              '[m]; 0 (and every envelope value 0): no feasibility check', 0.0, 1e6),
+    ParamSpec('envelope.turning_radius', 0.0, 'turning radius at the transit speed [m] (of a '
+              'turning trial: tactical diameter - transfer); 0 (and every envelope value 0): no '
+              'feasibility check', 0.0, 1e6),
+    ParamSpec('envelope.advance', 0.0, 'turning trial at the transit speed: forward distance '
+              'run by 90 deg of heading change [m]; 0: an instantaneous turn (= the radius)',
+              0.0, 1e6),
+    ParamSpec('envelope.transfer', 0.0, 'turning trial at the transit speed: lateral distance '
+              'at 90 deg [m]; 0: = the radius', 0.0, 1e6),
     ParamSpec('envelope.final_speed', 0.5, 'speed on the last leg (DP law) [m/s]', 0.0, 100.0),
-    ParamSpec('envelope.final_turning_radius', 0.0, 'minimum turning radius at the final '
-              'speed [m]', 0.0, 1e6),
+    ParamSpec('envelope.final_turning_radius', 0.0, 'turning radius at the final speed [m]',
+              0.0, 1e6),
+    ParamSpec('envelope.final_advance', 0.0, 'turning trial at the final speed: advance [m]; '
+              '0: = the radius', 0.0, 1e6),
+    ParamSpec('envelope.final_transfer', 0.0, 'turning trial at the final speed: transfer [m]; '
+              '0: = the radius', 0.0, 1e6),
     ParamSpec('envelope.stopping_distance', 0.0, 'distance to stop from the final speed [m]',
               0.0, 1e6),
     ParamSpec('envelope.max_speed', 0.0, 'top speed through the water [m/s]; 0: no limit',
