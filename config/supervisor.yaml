@@ -15,11 +15,12 @@
     recede_margin: 1.0         # [m] growth of the distance that counts as moving away
     max_failed_approaches: 3   # consecutive failed approaches -> goal failed, hold; 0: never
     # Feasibility of every goal (docs/usage.md, "Feasible missions"): the vehicle's envelope
-    # (the harness sets it from the scenario: core/feasibility.py vehicle_envelope); all 0: no check.
+    # (the harness sets it from the scenario: core/feasibility.py vehicle_envelope);
+    # all 0: no check.
     infeasible: refuse         # refuse | warn | adapt
     envelope:
       transit_speed: 0.5       # [m/s] commanded speed on the legs
-      turning_radius: 0.0      # [m] at the transit speed (turning trial: tactical diameter - transfer)
+      turning_radius: 0.0      # [m] at the transit speed (trial: tactical diameter - transfer)
       advance: 0.0             # [m] turning trial: run ahead by 90 deg of turn; 0: = the radius
       transfer: 0.0            # [m] turning trial: run sideways by 90 deg; 0: = the radius
       final_speed: 0.5         # [m/s] on the last leg (DP)
