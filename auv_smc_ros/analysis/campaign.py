@@ -56,6 +56,7 @@ from auv_smc_ros.analysis.run_table import (
     concat_tables, CSV_HEADER, csv_rows, parquet_available, ParquetWriter, RATIOS, RunTable,
     table_from_metrics)
 from auv_smc_ros.core.batch import simulate_scenario_seeds, simulate_scenarios
+from auv_smc_ros.core.compiled import available as compiled_available, Kernel
 from auv_smc_ros.core.currents import CurrentModel, GaussMarkov
 from auv_smc_ros.core.disturbances import DisturbanceCase, make_disturbance
 from auv_smc_ros.core.errors import ConfigError, RunError
@@ -163,6 +164,13 @@ class CampaignConfig:
         Address of a Dask scheduler (``tcp://HOST:PORT``): run the chunks on its cluster.
     executor : Executor or str
         ``auto`` (default), ``pool`` or ``dask`` (see :class:`Executor`).
+    kernel : str, optional
+        The batch kernel (:class:`~auv_smc_ros.core.compiled.Kernel`; None: the variable
+        ``AUV_SMC_KERNEL``, else auto): ``auto`` (the
+        compiled kernel when numba imports, the numpy batch for the features it does not
+        compile), ``compiled`` (an error without numba) or ``numpy``. Each worker runs it on
+        one thread (``--workers`` is the number of cores used). The results agree within the
+        documented tolerance (core/batch_kernel.py) and are not part of the fingerprint.
 
     """
 
@@ -190,9 +198,19 @@ class CampaignConfig:
     chunk: int = DEFAULT_CHUNK
     scheduler: Optional[str] = None
     executor: Executor = Executor.AUTO
+    kernel: Optional[str] = None
 
     def __post_init__(self) -> None:
         """Validate counts and store tuples."""
+        try:
+            kernel = Kernel.parse(self.kernel)
+        except ConfigError as err:
+            raise CampaignError(str(err)) from None
+        if kernel is Kernel.COMPILED and not compiled_available():
+            raise CampaignError('kernel compiled needs numba (pip install numba, or the '
+                                'extra auv_smc_ros[compiled]); kernel auto or numpy runs '
+                                'without it')
+        object.__setattr__(self, 'kernel', kernel.value)
         object.__setattr__(self, 'scenarios', tuple(self.scenarios))
         object.__setattr__(self, 'cases', tuple(DisturbanceCase.parse(c) for c in self.cases))
         if not self.scenarios or not self.cases:
@@ -465,24 +483,28 @@ def navigation_summary(table: RunTable) -> dict:
     return out
 
 
-def run_scenarios(scenario: Scenario, seeds: Sequence[int], first_seed: int) -> List[dict]:
+def run_scenarios(scenario: Scenario, seeds: Sequence[int], first_seed: int,
+                  kernel: str = 'auto') -> List[dict]:
     """
     Metrics of the runs ``seeds`` of one campaign cell, in one batch.
 
     Run ``seed`` is ``scenario`` with that uncertainty seed and, when the current varies, the
     Gauss-Markov seed ``current_variation.seed + (seed - first_seed)``: the single run
     ``simulate --uncertainty F --seed S --current-variation G`` of the same numbers.
+    ``kernel``: the batch kernel, run on one thread (:class:`CampaignConfig`).
     """
     variation = scenario.current_variation
     if variation is None:
-        metrics = simulate_scenario_seeds(scenario, list(seeds)).metrics
+        metrics = simulate_scenario_seeds(scenario, list(seeds), kernel=kernel,
+                                          threads=1).metrics
     else:
         scenarios = [scenario.with_overrides(seed=int(s), current_variation=replace(
             variation, seed=variation.seed + int(s) - first_seed)) for s in seeds]
-        metrics = simulate_scenarios(scenarios).metrics
+        metrics = simulate_scenarios(scenarios, kernel=kernel).metrics
     if scenario.navigation.active:
         # The same runs and design on the exact state: the reference of the chattering.
-        exact = run_scenarios(scenario.with_overrides(navigation='off'), seeds, first_seed)
+        exact = run_scenarios(scenario.with_overrides(navigation='off'), seeds, first_seed,
+                              kernel)
         metrics = [dict(m, **chattering_ratios(m, e)) for m, e in zip(metrics, exact)]
     return metrics
 
@@ -503,12 +525,13 @@ class ChunkTask:
     scenario: Scenario
     seeds: Tuple[int, ...]
     first_seed: int
+    kernel: str = 'auto'
 
 
 def run_chunk(task: ChunkTask) -> Tuple[RunTable, float]:
     """Run one chunk (on a worker); return its runs and the simulation time [s]."""
     start = time.perf_counter()
-    metrics = run_scenarios(task.scenario, task.seeds, task.first_seed)
+    metrics = run_scenarios(task.scenario, task.seeds, task.first_seed, task.kernel)
     return table_from_metrics(task.seeds, metrics), time.perf_counter() - start
 
 
@@ -619,7 +642,7 @@ def run_campaign(config: CampaignConfig, progress: Optional[ProgressCallback] = 
         seeds = config.seeds
         tasks = [((plan['fingerprint'], c, k),
                   ChunkTask(cells[c].scenario, tuple(seeds[bounds[k][0]:bounds[k][1]]),
-                            config.seed))
+                            config.seed, config.kernel))
                  for c, k in keys if (c, k) not in done]
         for (_, c, k), (table, seconds) in runner.run(run_chunk, tasks):
             if store.put((c, k), table):

@@ -78,7 +78,7 @@ def config_from_args(args: argparse.Namespace) -> CampaignConfig:
                           actuators=args.actuators, infeasible=args.infeasible,
                           workers=args.workers, chunk=args.chunk,
                           scheduler=args.scheduler or os.environ.get(SCHEDULER_ENV) or None,
-                          executor=args.executor)
+                          executor=args.executor, kernel=args.kernel)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -89,7 +89,8 @@ def main(args: argparse.Namespace) -> int:
     bar = None if args.quiet else ProgressBar()
     try:
         if bar is not None:
-            bar.announce(config.runs * len(cells), runner.description, runner.dashboard_link)
+            bar.announce(config.runs * len(cells), f'{runner.description}, kernel '
+                         f'{config.kernel}', runner.dashboard_link)
         result = run_campaign(config, bar, out_dir=args.out, resume=args.resume, runner=runner)
     finally:
         runner.close()

@@ -11,6 +11,7 @@ from auv_smc_ros.analysis.campaign import DEFAULT_CHUNK, Executor
 from auv_smc_ros.analysis.current_sweep import sweep_cells
 from auv_smc_ros.analysis.executors import SCHEDULER_ENV
 from auv_smc_ros.core.actuators import ActuatorKind
+from auv_smc_ros.core.compiled import Kernel, KERNEL_ENV
 from auv_smc_ros.core.currents import CurrentModel, GaussMarkov
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.feasibility import InfeasiblePolicy
@@ -69,6 +70,10 @@ def add_execution_arguments(parser: argparse.ArgumentParser) -> None:
                         help='auto (default): Dask with --scheduler or when installed and '
                              '--workers > 1; pool: this process or a local process pool; '
                              'dask: a Dask cluster (a LocalCluster without --scheduler)')
+    parser.add_argument('--kernel', choices=[k.value for k in Kernel], default=None,
+                        help='batch kernel: auto (the compiled kernel when numba is '
+                             'installed, numpy for the features it does not compile), '
+                             f'compiled or numpy (default: ${KERNEL_ENV}, else auto)')
     parser.add_argument('--resume', action='store_true',
                         help='finish the campaign in --out (same options): skip its done '
                              'chunks')

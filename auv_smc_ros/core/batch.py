@@ -15,7 +15,9 @@ from typing import List, Optional, Sequence
 from auv_smc_ros.core.actuators import (actuated_dynamics, ActuatedPlant, actuator_wrench,
                                         allocate_for_state, initial_actuator_state,
                                         RemusActuators)
+from auv_smc_ros.core.batch_kernel import constant_currents, disturbance_table, simulate_compiled
 from auv_smc_ros.core.bounds import command_bound
+from auv_smc_ros.core.compiled import available as compiled_available, Kernel
 from auv_smc_ros.core.current_observer import clip_speed, CurrentTracker
 from auv_smc_ros.core.currents import GaussMarkovCurrent, StackedCurrents
 from auv_smc_ros.core.errors import ConfigError
@@ -223,7 +225,8 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
                    run_seeds: Optional[Sequence[int]] = None,
                    current_input: bool = False,
                    actuators: Optional[RemusActuators] = None,
-                   declared_current=None) -> BatchResult:
+                   declared_current=None, kernel=None,
+                   threads: Optional[int] = None) -> BatchResult:
     """
     Run N closed loops side by side.
 
@@ -265,6 +268,14 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
         :func:`~auv_smc_ros.core.simulate.simulate` does (bit for bit).
     declared_current : (float, float), optional
         The current (V_north, V_east) [m/s] the allocator assumes (default: none).
+    kernel : str or Kernel, optional
+        ``auto`` (default; ``AUV_SMC_KERNEL`` when None): the compiled kernel of
+        :mod:`~auv_smc_ros.core.batch_kernel` when numba imports and every feature of the run
+        is compiled (:func:`compiled_unsupported`), else this numpy formulation; ``compiled``:
+        the compiled kernel, ConfigError without numba, the numpy formulation for a feature
+        it does not compile; ``numpy``: this formulation.
+    threads : int, optional
+        Threads of the compiled kernel (None: numba's default, every core).
 
     Returns
     -------
@@ -285,6 +296,20 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
     # its own, as the RK4 below updates it in place.
     x = np.array(np.broadcast_to(np.asarray(initial_state, dtype=float),
                                  (count, STATE_SIZE)), order='F')
+    compiled = _compiled_inputs(Kernel.parse(kernel), mission, controller, disturbance,
+                                currents, count, navigation, record, actuators, current_input)
+    if compiled is not None:
+        parts, plant_current, law_current = compiled
+        limits = ActuatorLimits() if limits is None else limits
+        default_bound = command_bound(controller.vehicle)
+        steps = int(round(duration / control_period))
+        return BatchResult(simulate_compiled(
+            mission, controller.law_parameters, true, x, parts, plant_current, law_current,
+            steps, control_period, n_sub,
+            (min(limits.max_surge_force, default_bound[0]),
+             min(limits.max_yaw_torque, default_bound[1])),
+            mission.final_radius + BALL_TOLERANCE, mission.final_radius + HOLD_MARGIN,
+            steps * control_period - HOLD_WINDOW, threads))
     rk4 = _Rk4(x.shape)
     if actuators is not None:
         # The actuated state [x .. r, n, delta]; x is a view of its first six columns, so the
@@ -533,7 +558,53 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
     return BatchResult(metrics, np.arange(rows) * control_period, logs[0], logs[1], logs[2])
 
 
-def simulate_scenarios(scenarios: Sequence, record: bool = False) -> BatchResult:
+def compiled_unsupported(mission: Mission, controller: ControllerConfig, disturbance=None,
+                         currents=None, navigation: Optional[NavigationConfig] = None,
+                         record: bool = False, actuators: Optional[RemusActuators] = None,
+                         current_input: bool = False) -> Optional[str]:
+    """
+    Return why the compiled kernel cannot run a batch (the feature it lacks), or None.
+
+    The features the kernel compiles are listed in :mod:`~auv_smc_ros.core.batch_kernel`;
+    each one it does not is named here, and the batch runs its numpy formulation for it.
+    """
+    checks = (
+        (controller.controller_type is not ControllerType.SMC, 'the ILOS baseline'),
+        (uses_odometry(navigation, controller, mission),
+         'the navigation model, the estimator or the windowed ball test'),
+        (CurrentTracker(controller).enabled and not current_input, 'the current observer'),
+        (actuators is not None, 'the REMUS actuators'),
+        (record, 'recorded samples'),
+        (disturbance_table(disturbance) is None, 'a disturbance other than the built-in ones'),
+        (constant_currents(currents, 1 if currents is None or not hasattr(currents, 'currents')
+                           else len(currents.currents)) is None,
+         'a time-varying (Gauss-Markov) current'))
+    for failed, feature in checks:
+        if failed:
+            return feature
+    return None
+
+
+def _compiled_inputs(kernel: Kernel, mission, controller, disturbance, currents, count,
+                     navigation, record, actuators, current_input):
+    """Return the compiled kernel's disturbance and currents, or None (numpy runs the batch)."""
+    if kernel is Kernel.NUMPY or (kernel is Kernel.AUTO and not compiled_available()):
+        return None
+    if compiled_unsupported(mission, controller, disturbance, currents, navigation, record,
+                            actuators, current_input) is not None:
+        return None
+    plant_current = constant_currents(currents, count)
+    law_current = None
+    if current_input:
+        # The true current as the laws' input (clipped to the declared largest), per vehicle.
+        max_speed = controller.current.max_speed
+        law_current = np.array([clip_speed(vn, ve, max_speed) for vn, ve in plant_current[0]],
+                               dtype=float).reshape(count, 2)
+    return disturbance_table(disturbance), plant_current, law_current
+
+
+def simulate_scenarios(scenarios: Sequence, record: bool = False,
+                       kernel=None) -> BatchResult:
     """
     Batch of scenarios that differ only in their plant (true vehicle and physical current).
 
@@ -564,11 +635,13 @@ def simulate_scenarios(scenarios: Sequence, record: bool = False) -> BatchResult
                           limits=first.limits, currents=[p.current for p in plants],
                           navigation=first.navigation, run_seeds=[s.seed for s in scenarios],
                           current_input=first.controller.current.input is CurrentInput.TRUTH,
-                          actuators=first.remus, declared_current=first.declared_current())
+                          actuators=first.remus, declared_current=first.declared_current(),
+                          kernel=kernel)
 
 
 def simulate_scenario_seeds(scenario, seeds: Sequence[int], record: bool = False,
-                            disturbance=None) -> BatchResult:
+                            disturbance=None, kernel=None,
+                            threads: Optional[int] = None) -> BatchResult:
     """
     Batch of one :class:`~auv_smc_ros.core.scenario.Scenario` over uncertainty seeds.
 
@@ -589,4 +662,5 @@ def simulate_scenario_seeds(scenario, seeds: Sequence[int], record: bool = False
                           currents=currents, navigation=scenario.navigation,
                           run_seeds=[int(s) for s in seeds],
                           current_input=scenario.controller.current.input is CurrentInput.TRUTH,
-                          actuators=scenario.remus, declared_current=scenario.declared_current())
+                          actuators=scenario.remus, declared_current=scenario.declared_current(),
+                          kernel=kernel, threads=threads)

@@ -36,6 +36,7 @@ import enum
 from functools import cached_property
 from typing import NamedTuple, Optional, Tuple
 
+from auv_smc_ros.core import scalar_laws
 from auv_smc_ros.core.currents import MAX_CURRENT_SPEED
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.estimator import EstimatorConfig
@@ -338,6 +339,11 @@ class ControllerConfig:
                                max(self.waypoint.u_d, self.dp.c1))
         return (self.D1 + extra[0], self.D2 + extra[1], self.D3 + extra[2])
 
+    @cached_property
+    def law_parameters(self) -> Tuple[float, ...]:
+        """Return the tuple of floats the scalar laws read (core/scalar_laws.py)."""
+        return scalar_laws.law_parameters(self.vehicle, self.bounds, self)
+
 
 def current_bounds(vehicle: VehicleParams, speed: float, u_max: float) -> Tuple[float, ...]:
     """
@@ -537,6 +543,27 @@ def _errors(x, target, config: ControllerConfig):
     return x, m, (e, beta, at_goal, e_safe, cos_sin, e_dot, beta_dot)
 
 
+def _single(x, target, current):
+    """
+    One vehicle: ``((px, py, psi, u, v, r, xd, yd), (has_current, V_north, V_east))`` floats.
+
+    The arguments of the scalar laws (:mod:`~auv_smc_ros.core.scalar_laws`), which one vehicle
+    runs; None for a batch (the numpy formulation below).
+    """
+    if np.ndim(x) != 1 or np.ndim(target) != 1:
+        return None
+    if current is None:
+        estimate = (False, 0.0, 0.0)
+    elif np.ndim(current[0]) == 0 and np.ndim(current[1]) == 0:
+        estimate = (True, float(current[0]), float(current[1]))
+    else:
+        return None
+    state = np.asarray(x, dtype=float).tolist()
+    goal = np.asarray(target, dtype=float).tolist()
+    return (state[0], state[1], state[2], state[3], state[4], state[5], goal[0],
+            goal[1]), estimate
+
+
 def _with_lemma1(x, m, at_goal, mode: ControlMode, config: ControllerConfig, tau_u, tau_r,
                  e, beta, s1, s2, terms) -> ControlOutput:
     """
@@ -589,6 +616,10 @@ def dp_control(x: np.ndarray, target: np.ndarray, eps: float,
         Commands, mode (DP or LEMMA1), e, beta, S1 (15) and S2 (16).
 
     """
+    single = _single(x, target, current)
+    if single is not None:
+        return ControlOutput(*scalar_laws.dp_law(*single[0], float(eps), config.law_parameters,
+                                                 *single[1]))
     x, m, (e, beta, at_goal, e_safe, cos_sin, e_dot, beta_dot) = _errors(x, target, config)
     vehicle, gains = config.vehicle, config.dp
     terms = model_terms(x, vehicle, current)
@@ -681,6 +712,10 @@ def waypoint_control(x: np.ndarray, target: np.ndarray,
     safety the Lemma-1 branch is still taken below ``lemma1_radius``. ``current`` as in
     :func:`dp_control`.
     """
+    single = _single(x, target, current)
+    if single is not None:
+        return ControlOutput(*scalar_laws.waypoint_law(*single[0], config.law_parameters,
+                                                       *single[1]))
     x, m, (e, beta, at_goal, e_safe, cos_sin, e_dot, beta_dot) = _errors(x, target, config)
     vehicle, gains = config.vehicle, config.waypoint
     terms = model_terms(x, vehicle, current)
