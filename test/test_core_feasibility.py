@@ -87,7 +87,7 @@ def test_stopping_distance_and_a_current_faster_than_the_vehicle():
     assert problem.needed == 1.5 and 'stops in 3.00 m' in problem.reason
     [problem] = check_mission(mission, envelope, (0.0, 0.0, 0.0), current_ne=(0.0, 2.5))
     assert problem.needed == math.inf and 'faster than its top speed' in problem.reason
-    assert 'cannot be held' in problem.line()
+    assert 'cannot be entered at any size' in problem.line()
 
 
 def test_policies():
@@ -219,6 +219,28 @@ def test_an_instantaneous_turn_is_the_manoeuvre_with_advance_and_transfer_equal_
                          None) == []
     with pytest.raises(ConfigError, match='feasibility.advance'):
         Envelope(1.0, turning_radius=1.0, advance=math.inf)
+
+
+def test_laws_that_turn_faster_than_the_rudder_can_are_refused():
+    # remus_survey's laws turn at up to 0.05 rad/s on the legs and 0.1 rad/s on the last one;
+    # Prestero's rudder gives 0.27 / 0.22 rad/s there, Fossen's only 0.039 / 0.034 rad/s: flown
+    # anyway, its rudder saturates and the plant (directionally unstable at 1.5 m/s) spins out.
+    survey = load_scenario('remus_survey')
+    assert survey.feasibility()[1] == []
+    envelope = survey.envelope()
+    assert envelope.law_turn_rate == 0.05 and envelope.fin_turn_rate > 0.25
+    weak = survey.with_overrides(actuator_model=FOSSEN)
+    with pytest.raises(InfeasibleMissionError) as err:
+        weak.feasibility()
+    lines = err.value.details
+    assert [line.split(' (')[0] for line in lines] == [
+        f'way-point {j}' for j in range(2, 8)]         # p_1 is straight ahead of the start
+    assert 'waypoint.turn_rate' in lines[0] and '0.039 rad/s' in lines[0]
+    assert 'dp.turn_rate' in lines[-1] and 'cannot be entered at any size' in lines[-1]
+    with pytest.raises(InfeasibleMissionError, match='cannot be adapted'):
+        weak.with_overrides(infeasible='adapt').feasibility()
+    with pytest.raises(ConfigError, match='feasibility.law_turn_rate'):
+        Envelope(1.0, law_turn_rate=math.inf)
 
 
 def test_envelope_of_a_scenario():

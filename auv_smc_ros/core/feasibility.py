@@ -111,6 +111,13 @@ class Envelope:
         turn on the circle (A = T = turning_radius).
     final_advance, final_transfer : float
         The same at the final speed [m].
+    law_turn_rate, final_law_turn_rate : float
+        The largest bearing rate the envelope-aware laws ask for on the legs and on the last
+        leg (``waypoint.turn_rate``, ``dp.turn_rate``) [rad/s]; 0: the paper's laws, not checked.
+    fin_turn_rate, final_fin_turn_rate : float
+        The steady turn rate of the rudder hard over at the transit and the final speed
+        [rad/s] (:func:`steady_turn_rate`; inf: not limited). A law that asks for more must
+        saturate the rudder in every turn: refused, whatever the ball.
 
     """
 
@@ -125,17 +132,22 @@ class Envelope:
     transfer: float = 0.0
     final_advance: float = 0.0
     final_transfer: float = 0.0
+    law_turn_rate: float = 0.0
+    fin_turn_rate: float = math.inf
+    final_law_turn_rate: float = 0.0
+    final_fin_turn_rate: float = math.inf
 
     def __post_init__(self) -> None:
         """Validate every value (finite, or inf for the limits), naming the field."""
         for name in ('transit_speed', 'turning_radius', 'final_speed', 'final_turning_radius',
                      'stopping_distance', 'max_speed', 'advance', 'transfer', 'final_advance',
-                     'final_transfer'):
+                     'final_transfer', 'law_turn_rate', 'fin_turn_rate', 'final_law_turn_rate',
+                     'final_fin_turn_rate'):
             value = float(getattr(self, name))
             if math.isnan(value) or value < 0:
                 raise ConfigError(f'feasibility.{name} must be >= 0, got {value!r}')
-            if name in ('advance', 'transfer', 'final_advance', 'final_transfer') and \
-                    math.isinf(value):
+            if name in ('advance', 'transfer', 'final_advance', 'final_transfer',
+                        'law_turn_rate', 'final_law_turn_rate') and math.isinf(value):
                 raise ConfigError(f'feasibility.{name} must be finite, got {value!r}')
             object.__setattr__(self, name, value)
 
@@ -400,7 +412,9 @@ def vehicle_envelope(vehicle: VehicleParams, controller, actuators=None,
     return Envelope(wp.u_d, transit.radius, dp.c1, final.radius,
                     stopping_distance(dp.c1, vehicle, actuators, max_force),
                     top_speed(vehicle, actuators, max_force), source,
-                    transit.advance, transit.transfer, final.advance, final.transfer)
+                    transit.advance, transit.transfer, final.advance, final.transfer,
+                    transit_rate, steady_turn_rate(wp.u_d, vehicle, actuators, max_torque),
+                    final_rate, steady_turn_rate(dp.c1, vehicle, actuators, max_torque))
 
 
 @dataclass(frozen=True)
@@ -415,7 +429,7 @@ class Problem:
 
     def line(self) -> str:
         """One line for the refusal or the warning."""
-        needed = 'cannot be held' if self.needed == math.inf else \
+        needed = 'cannot be entered at any size' if self.needed == math.inf else \
             f'needs {self.needed:.2f} m'
         return (f'way-point {self.index + 1} ({self.point[0]:g}, {self.point[1]:g}): ball '
                 f'{self.ball:g} m {needed}: {self.reason}')
@@ -449,6 +463,15 @@ def _turn_need(start: np.ndarray, heading: np.ndarray, point: np.ndarray, turn: 
     if drift > 0.0 and speed > 0.0:
         need += drift * (angle * radius + max(advance - radius, 0.0)) / speed
     return max(need, 0.0), angle
+
+
+def _needs_turn(start: np.ndarray, heading: np.ndarray, point: np.ndarray,
+                ball: float) -> bool:
+    """Tell whether the ball at ``point`` cannot be entered by running straight on."""
+    offset = point - start
+    along = float(np.dot(offset, heading))
+    cross = float(heading[0] * offset[1] - heading[1] * offset[0])
+    return along < 0.0 or abs(cross) > ball
 
 
 def check_mission(mission: Mission, envelope: Envelope, start: Optional[Sequence[float]],
@@ -490,6 +513,8 @@ def check_mission(mission: Mission, envelope: Envelope, start: Optional[Sequence
             envelope.turning_radius, envelope.advance, envelope.transfer)
         radius = turn.radius
         speed = envelope.final_speed if final else envelope.transit_speed
+        law_rate, fin_rate = ((envelope.final_law_turn_rate, envelope.final_fin_turn_rate)
+                              if final else (envelope.law_turn_rate, envelope.fin_turn_rate))
         reasons = []
         needed = 0.0
         if j == 0 and start is None:
@@ -506,6 +531,12 @@ def check_mission(mission: Mission, envelope: Envelope, start: Optional[Sequence
                 reasons.append(f'the vehicle turns in {radius:.2f} m at {speed:g} m/s '
                                f'({envelope.source}{manoeuvre})'
                                + (f', carried by the {drift:g} m/s current' if drift else ''))
+            if law_rate > fin_rate and _needs_turn(position, heading, points[j], ball):
+                needed = math.inf
+                field = 'dp.turn_rate' if final else 'waypoint.turn_rate'
+                reasons.append(f'the laws turn at up to {law_rate:g} rad/s ({field}), more than '
+                               f'the rudder hard over gives at {speed:g} m/s '
+                               f'({fin_rate:.3f} rad/s): it would saturate in the turn')
         if final:
             if envelope.stopping_distance > 2.0 * ball:
                 needed = max(needed, 0.5 * envelope.stopping_distance)
