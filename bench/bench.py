@@ -27,15 +27,17 @@ absolute value. The items (``--only`` names):
     same work done by the single-vehicle loop. Target: under 60 s. With ``--quick`` the campaign
     simulates 10 s of the mission and the time is extrapolated to the 100 s (said in the row).
 ``scale``
-    issue 14. The numpy batch at N = 1000 (3000 steps of 1 ms, the ``batch`` item's work)
-    against a compiled reference of exactly that work (``bench/compiled_reference.py``, numba,
-    ``prange`` over vehicles) on one thread and on two, in the same run; the reference's
-    first-call time with an empty on-disk cache (compilation) and with the cache; its agreement
-    with the numpy batch. Target: numpy >= 0.7 x the compiled reference on one core. Then the
-    campaign's throughput with two local workers against one (target >= 1.7 x), its peak
-    memory at two numbers of runs (flat: ratio near 1), and the wall time of a 100 000-run
-    paper_waypoints campaign at 1 ms on two workers, extrapolated from the measured rate
-    (target < 20 min).
+    issue 14. The package's compiled batch (:mod:`auv_smc_ros.core.batch_kernel`, numba,
+    ``prange`` over vehicles; the laws of ``core/scalar_laws.py``) at N = 1000, 3000 steps of
+    1 ms (the ``batch`` item's work), against a compiled reference of that work
+    (``bench/compiled_reference.py``) on one thread and on two, alternating in one process;
+    target >= 0.7 x the reference. The numpy batch (the fallback) against the same reference;
+    the package kernel's first call with an empty on-disk cache (compilation) and with the
+    cache; the reference's agreement with the numpy batch. Then the campaign's throughput with
+    two local workers against one (compiled kernel, one thread per worker; target >= 1.7 x),
+    its peak memory at two numbers of runs (flat: ratio near 1), and the wall time of a 100 000-
+    run paper_waypoints campaign at 1 ms on two workers, extrapolated from the measured rate
+    (target < 20 min; docs/benchmarks.md has the measured run).
 ``allocator``
     issue 11. ``ros_waypoints`` through the nodes with ``actuators: remus`` (the allocator
     between the controller and a simulator that takes propeller and rudder set-points) against
@@ -113,8 +115,9 @@ class Sizes:
     campaign_workers: int = 2
     scale_n: int = 1000                    #: vehicles of the compiled-reference comparison
     scale_steps: int = 3000                #: its control steps (1 ms)
+    scale_rounds: int = 3                  #: alternating rounds of kernel vs reference
     scale_campaign_runs: int = 2000        #: runs of the 1- vs 2-worker campaign
-    scale_campaign_seconds: float = 1.0    #: its simulated time [s]
+    scale_campaign_seconds: float = 20.0   #: its simulated time [s] (one chunk per worker)
     scale_memory_runs: tuple = (2000, 20000)   #: campaign sizes of the memory comparison
     scale_memory_seconds: float = 0.05     #: their simulated time [s]
     lockstep_seconds: float = 20.0
@@ -136,7 +139,8 @@ class Sizes:
         return cls(law_calls=5000, current_vehicles=200, current_seconds=5.0,
                    offline_seconds=5.0, batch_vehicle_steps=600_000,
                    batch_min_steps=50, batch_max_steps=3000, campaign_seconds=10.0,
-                   scale_steps=1000, scale_campaign_runs=1000, scale_campaign_seconds=0.5,
+                   scale_steps=1000, scale_rounds=1, scale_campaign_runs=2000,
+                   scale_campaign_seconds=2.0,
                    scale_memory_runs=(1000, 5000),
                    lockstep_seconds=10.0, lockstep_repeats=1,
                    round_trips=2000, realtime_seconds=10.0, allocator_realtime_seconds=5.0,
@@ -330,8 +334,13 @@ def bench_offline(sizes: Sizes) -> Tuple[List[Figure], dict]:
 
 
 # -- 3. batch and campaign -------------------------------------------------------------------
-def batch_worker(count: int, steps: int) -> dict:
-    """Time one batch of ``count`` vehicles over ``steps`` control steps (run in a subprocess)."""
+def batch_worker(count: int, steps: int, kernel: str = 'numpy', threads: int = 1) -> dict:
+    """
+    Time one batch of ``count`` vehicles over ``steps`` control steps (run in a subprocess).
+
+    ``kernel``: the batch kernel (the ``batch`` item times the numpy formulation, the
+    ``scale`` item both), on ``threads`` threads (compiled).
+    """
     import resource
     from auv_smc_ros.core.batch import simulate_batch
     scenario = _paper_waypoints(1.0, uncertainty=0.2, disturbance='case1')
@@ -342,7 +351,7 @@ def batch_worker(count: int, steps: int) -> dict:
     started = time.perf_counter()
     simulate_batch(scenario.mission, scenario.controller, vehicles, disturbance,
                    scenario.initial_state, scenario.duration, scenario.control_period,
-                   scenario.integration_step)
+                   scenario.integration_step, kernel=kernel, threads=threads)
     wall = time.perf_counter() - started
     after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return {'n': count, 'steps': steps, 'wall_s': wall,
@@ -351,11 +360,11 @@ def batch_worker(count: int, steps: int) -> dict:
             'maxrss_mib': after / 1024.0}
 
 
-def run_batch_subprocess(count: int, steps: int) -> dict:
+def run_batch_subprocess(count: int, steps: int, kernel: str = 'numpy') -> dict:
     """Run :func:`batch_worker` in a fresh interpreter (clean peak memory); return its dict."""
     code = (f'import json, sys; sys.path.insert(0, {str(Path(__file__).resolve().parent)!r}); '
             'from bench import batch_worker; '
-            f'print(json.dumps(batch_worker({int(count)}, {int(steps)})))')
+            f'print(json.dumps(batch_worker({int(count)}, {int(steps)}, {kernel!r})))')
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           check=False)
     if done.returncode != 0:
@@ -436,6 +445,35 @@ def reference_worker(count: int, steps: int, threads: int) -> dict:
     return {k: v for k, v in run.items() if k not in ('state', 'metrics')}
 
 
+def first_call_worker() -> dict:
+    """Time the package kernel's first call, 1 vehicle 1 step (compile or load the cache)."""
+    started = time.perf_counter()
+    batch_worker(1, 1, 'compiled')
+    return {'first_call_s': time.perf_counter() - started}
+
+
+def kernel_rates_worker(count: int, steps: int, rounds: int) -> dict:
+    """
+    Time the package's compiled batch and the compiled reference in turn, on 1 and 2 threads.
+
+    Both are compiled (or loaded from the cache) first; then ``rounds`` rounds of the four runs
+    alternate so that a load on the machine hits both alike; the best of each is returned.
+    """
+    import compiled_reference
+    batch_worker(1, 1, 'compiled')
+    compiled_reference.run_reference(1, 1)
+    best: Dict[str, float] = {}
+    for _ in range(rounds):
+        for threads in (1, 2):
+            rate = batch_worker(count, steps, 'compiled', threads)['vehicle_steps_per_s']
+            key = f'kernel_{threads}'
+            best[key] = max(best.get(key, 0.0), rate)
+            rate = compiled_reference.run_reference(count, steps, threads)['vehicle_steps_per_s']
+            key = f'reference_{threads}'
+            best[key] = max(best.get(key, 0.0), rate)
+    return best
+
+
 def campaign_rate(runs: int, seconds: float, workers: int) -> dict:
     """Time a paper_waypoints case-1 campaign on ``workers`` local workers (vehicle-steps/s)."""
     from auv_smc_ros.analysis.campaign import CampaignConfig, make_runner, run_campaign
@@ -472,10 +510,10 @@ def campaign_memory_worker(runs: int, seconds: float, out_dir: str) -> dict:
 
 
 def bench_scale(sizes: Sizes) -> Tuple[List[Figure], dict]:
-    """Compare the numpy batch with a compiled reference; time the campaign on 1 and 2 workers."""
+    """Time the compiled batch against the reference, numpy, compiling, the campaign."""
     figures: List[Figure] = []
     details: dict = {}
-    numpy_run = run_batch_subprocess(sizes.scale_n, sizes.scale_steps)
+    numpy_run = run_batch_subprocess(sizes.scale_n, sizes.scale_steps, 'numpy')
     details['numpy'] = numpy_run
     try:
         import numba  # noqa: F401
@@ -483,35 +521,44 @@ def bench_scale(sizes: Sizes) -> Tuple[List[Figure], dict]:
         numba_missing = True
     else:
         numba_missing = False
+    work = f'N={sizes.scale_n}, {sizes.scale_steps} steps of 1 ms'
     if numba_missing:
-        figures.append(Figure('scale', f'batch N={sizes.scale_n} vs compiled reference',
+        figures.append(Figure('scale', f'numpy batch {work}, one core',
                               numpy_run['vehicle_steps_per_s'], 'vehicle-steps/s',
-                              note='numba not installed: no compiled reference'))
+                              note='numba not installed: no compiled kernel, no reference'))
     else:
         with tempfile.TemporaryDirectory(prefix='numba-cache-') as cache:
             env = {'NUMBA_CACHE_DIR': cache}
-            code = ('from bench import reference_worker; print(json.dumps(reference_worker('
-                    f'{int(sizes.scale_n)}, {int(sizes.scale_steps)}, {{}})))')
-            one = _bench_subprocess(code.format(1), env)        # empty cache: compiles
-            two = _bench_subprocess(code.format(2), env)        # loads the cache
+            empty = _bench_subprocess('from bench import first_call_worker; '
+                                      'print(json.dumps(first_call_worker()))', env)
+            cached = _bench_subprocess('from bench import first_call_worker; '
+                                       'print(json.dumps(first_call_worker()))', env)
+            rates = _bench_subprocess(
+                'from bench import kernel_rates_worker; print(json.dumps(kernel_rates_worker('
+                f'{int(sizes.scale_n)}, {int(sizes.scale_steps)}, '
+                f'{int(sizes.scale_rounds)})))', env)
         check = _bench_subprocess('import compiled_reference; print(json.dumps('
                                   'compiled_reference.check_against_batch(8, 3000)))',
                                   {'NUMBA_CACHE_DIR': tempfile.gettempdir()
                                    + '/auv-smc-bench-numba'})
-        details.update(reference_1_thread=one, reference_2_threads=two, agreement=check)
-        ratio = numpy_run['vehicle_steps_per_s'] / one['vehicle_steps_per_s']
-        agree = (f'agreement with the numpy batch (8 vehicles, 3000 steps): final states '
-                 f'{check["state_rel"]:.1e}, metrics {check["metrics_rel"]:.1e} relative')
-        figures.append(Figure('scale', f'numpy batch N={sizes.scale_n}, one core',
-                              numpy_run['vehicle_steps_per_s'], 'vehicle-steps/s',
-                              one['vehicle_steps_per_s'], 'compiled reference, 1 thread',
-                              '>= 0.7 x ref', ratio >= 0.7, agree))
-        figures.append(Figure('scale', f'compiled reference N={sizes.scale_n}, 2 threads',
-                              two['vehicle_steps_per_s'], 'vehicle-steps/s',
-                              one['vehicle_steps_per_s'], 'compiled reference, 1 thread'))
-        figures.append(Figure('scale', 'compiled reference first call, empty cache (compile)',
-                              one['first_call_s'], 's', two['first_call_s'],
-                              'first call with the on-disk cache'))
+        details.update(first_call_empty_cache=empty, first_call_cached=cached, rates=rates,
+                       reference_agreement=check)
+        one, two = rates['kernel_1'], rates['kernel_2']
+        ref_one, ref_two = rates['reference_1'], rates['reference_2']
+        figures.append(Figure('scale', f'compiled batch {work}, 1 thread', one,
+                              'vehicle-steps/s', ref_one, 'compiled reference, 1 thread',
+                              '>= 0.7 x ref', one / ref_one >= 0.7,
+                              'best of alternating rounds in one process'))
+        figures.append(Figure('scale', f'compiled batch {work}, 2 threads', two,
+                              'vehicle-steps/s', ref_two, 'compiled reference, 2 threads',
+                              '>= 0.7 x ref', two / ref_two >= 0.7,
+                              f'2 threads / 1 thread = {two / one:.2f}'))
+        figures.append(Figure('scale', f'numpy batch (fallback) {work}, one core',
+                              numpy_run['vehicle_steps_per_s'], 'vehicle-steps/s', ref_one,
+                              'compiled reference, 1 thread'))
+        figures.append(Figure('scale', 'compiled batch first call, empty cache (compile)',
+                              empty['first_call_s'], 's', cached['first_call_s'],
+                              'first call with the on-disk cache (cache=True)'))
     single = campaign_rate(sizes.scale_campaign_runs, sizes.scale_campaign_seconds, 1)
     double = campaign_rate(sizes.scale_campaign_runs, sizes.scale_campaign_seconds, 2)
     details.update(campaign_1_worker=single, campaign_2_workers=double)

@@ -68,23 +68,28 @@ def test_current_item_rows_and_references():
             assert row['reference'] == rates['still water, paper laws']
 
 
-def test_scale_item_compares_the_batch_with_the_compiled_reference():
+def test_scale_item_compares_the_compiled_batch_with_the_compiled_reference():
     pytest.importorskip('numba')
-    results = bench.run_bench(['scale'], sizes=TINY)
+    results = bench.run_bench(['scale'], sizes=dataclasses.replace(TINY, scale_rounds=1))
     _check_rows(results, ['scale'])
     details = results['details']['scale']
     rows = {row['name']: row for row in results['figures']}
-    row = rows['numpy batch N=3, one core']
-    assert row['value'] == details['numpy']['vehicle_steps_per_s']
-    assert row['reference'] == details['reference_1_thread']['vehicle_steps_per_s']
+    work = 'N=3, 20 steps of 1 ms'
+    rates = details['rates']
+    row = rows[f'compiled batch {work}, 1 thread']
+    assert row['value'] == rates['kernel_1'] and row['reference'] == rates['reference_1']
     assert row['met'] == (row['ratio'] >= 0.7)
+    two = rows[f'compiled batch {work}, 2 threads']
+    assert two['value'] == rates['kernel_2'] and two['reference'] == rates['reference_2']
+    fallback = rows[f'numpy batch (fallback) {work}, one core']
+    assert fallback['value'] == details['numpy']['vehicle_steps_per_s']
+    assert fallback['reference'] == rates['reference_1']
     # The reference does the batch's work: the same final states and metrics (8 vehicles, 3 s).
-    agreement = details['agreement']
+    agreement = details['reference_agreement']
     assert agreement['sigma_equal'] and agreement['ball_equal']
     assert agreement['state_rel'] < 1e-9 and agreement['metrics_rel'] < 1e-9
-    compile_row = rows['compiled reference first call, empty cache (compile)']
+    compile_row = rows['compiled batch first call, empty cache (compile)']
     assert compile_row['value'] > compile_row['reference'] > 0     # the cache is used
-    assert details['reference_2_threads']['threads'] == 2
     assert [m['runs'] for m in details['campaign_memory']] == [2, 4]
     assert details['campaign_2_workers']['workers'] == 2
     estimate = rows['100 000-run campaign, paper_waypoints 100 s at 1 ms, 2 workers']

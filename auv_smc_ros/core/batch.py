@@ -2,8 +2,11 @@
 The closed loop of :mod:`auv_smc_ros.core.simulate`, vectorised over N vehicles (Monte Carlo).
 
 Every vehicle has its own true parameters (e.g. one uncertainty seed each) and shares the
-mission, the controller and the disturbance case. The same core functions run here as in the
-single-vehicle loop and the ROS nodes: the laws and the plant broadcast over the vehicle axis.
+mission, the controller and the disturbance case. Two implementations: the compiled kernel of
+:mod:`~auv_smc_ros.core.batch_kernel` (numba, the scalar laws the single-vehicle loop and the
+nodes run), used when numba imports and every feature of the run is compiled, and the numpy
+formulation below (the laws and the plant broadcast over the vehicle axis), the fallback;
+``kernel`` chooses (:func:`simulate_batch`).
 Metrics are accumulated on line, so memory does not grow with the run length; the full samples
 can be kept for small N (``record=True``).
 """

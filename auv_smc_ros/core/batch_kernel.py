@@ -384,4 +384,4 @@ def simulate_compiled(mission, law: tuple, true_vehicle, initial: np.ndarray, pa
 COMPILED = ('_leg_distance', '_farther', 'run_vehicles')
 PARALLEL = ('run_vehicles',)
 #: Compiled inline into the kernel.
-INLINE = ('_farther',)
+INLINE = ('_farther', '_leg_distance')

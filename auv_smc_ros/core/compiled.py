@@ -7,7 +7,10 @@ its globals with each of those functions replaced by ``numba.njit`` of *the same
 compiled from another module replaced by its compiled copy: the laws of
 :mod:`~auv_smc_ros.core.scalar_laws` that the nodes and the offline loop run in plain Python are
 the code the compiled batch runs. Functions named in a module's ``PARALLEL`` are compiled with
-``parallel=True`` and see ``prange`` as ``numba.prange`` (plain Python: ``range``).
+``parallel=True`` and see ``prange`` as ``numba.prange`` (plain Python: ``range``); those in
+``INLINE`` are inlined into their compiled callers (numba's ``inline='always'``: the laws and
+the plant's rates into the kernel's loop body, measured 5-10 % faster, at no cost in plain
+Python).
 
 numba is optional (the ``compiled`` extra). Without it, :func:`numba_module` is None and the
 batch runs its numpy formulation. The environment variable :data:`KERNEL_ENV`

@@ -316,3 +316,5 @@ def law_parameters(vehicle, bounds, config) -> tuple:
 COMPILED = ('tanh', 'atan2', 'hypot', 'clip', 'sat', 'wrap', 'model_terms', 'bearing_surface',
             'fbar', 'yaw_law', 'lemma1_law', 'errors', 'with_lemma1', 'heading_error', 'dp_law',
             'waypoint_law')
+#: Compiled inline into the batch kernel's loop (core/compiled.py).
+INLINE = ('dp_law', 'waypoint_law')

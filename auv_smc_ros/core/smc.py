@@ -1,9 +1,12 @@
 """
 Sliding-mode control laws: dynamic positioning (14)-(18) with Lemma 1, way-point law (45)-(48).
 
-All laws broadcast over a leading vehicle axis: ``x`` of shape ``(6,)`` or ``(N, 6)``, target of
-shape ``(2,)`` or ``(N, 2)``. The controller uses the *nominal* vehicle parameters it is given;
-the plant may differ (model uncertainty).
+All laws take ``x`` of shape ``(6,)`` or ``(N, 6)`` and a target of shape ``(2,)`` or
+``(N, 2)``. One vehicle runs the scalar laws of :mod:`auv_smc_ros.core.scalar_laws`, the one
+source of the laws, which the compiled batch compiles too (issue 14); N vehicles run the numpy
+formulation below, which broadcasts over the vehicle axis (the batch's fallback; the same
+commands bit for bit, a test checks it). The controller uses the *nominal* vehicle parameters
+it is given; the plant may differ (model uncertainty).
 
 Erratum (PAPER_NOTES 1): the paper's beta-double-dot (4), (6), (7) divides the ``u_dot`` and
 ``v_dot`` terms by ``e**2`` instead of ``e`` and drops the ``tau_u`` term that ``u_dot`` contains.
