@@ -145,9 +145,13 @@ def test_ball_window_does_not_switch_on_one_noisy_sample():
 def test_tuning_is_tied_to_the_declared_accuracy_and_idempotent():
     scenario = load_scenario('ros_waypoints')
     sigma = math.hypot(0.05, 0.05)
-    for level, settle, radius, phi, position_time in (
-            ('low', 3 * sigma, sigma, 0.3, 5.0), ('medium', 0.25, 0.1, 0.5, 20.0),
-            ('high', 0.25, 0.1, 0.5, 20.0)):
+    # The ball margin: 3.5 x the accuracy of the 5-sample mean, at most 0.6 eps_i, leaving a
+    # ball of at least 1.5 x that accuracy.
+    low_margin = 3.5 * math.sqrt(0.05 ** 2 + 0.05 ** 2 / 5)
+    high_margin = 1.0 - 1.5 * math.sqrt(0.5 ** 2 + 0.5 ** 2 / 5)
+    for level, settle, radius, phi, position_time, margin in (
+            ('low', 3 * sigma, sigma, 0.3, 5.0, low_margin),
+            ('medium', 0.25, 0.1, 0.5, 20.0, 0.6), ('high', 0.25, 0.1, 0.5, 20.0, high_margin)):
         nav = navigation_preset(level)
         controller, mission = tune_for_navigation(scenario.controller, scenario.mission, nav,
                                                   0.01)
@@ -158,6 +162,7 @@ def test_tuning_is_tied_to_the_declared_accuracy_and_idempotent():
         assert controller.estimator.position_time == pytest.approx(position_time)
         assert controller.estimator.enabled
         assert mission.ball_window == pytest.approx(4.5 / nav.rate)
+        assert mission.ball_margin == pytest.approx(margin)
         assert tune_for_navigation(controller, mission, nav, 0.01) == (controller, mission)
     assert tune_for_navigation(scenario.controller, scenario.mission, navigation_preset('off'),
                                0.01) == (scenario.controller, scenario.mission)
@@ -207,3 +212,55 @@ def test_rate_monitor_measures_slow_odometry():
     assert monitor.rate() == pytest.approx(20.0)
     assert monitor.slower_than(100.0) == pytest.approx(20.0)
     assert monitor.slower_than(20.0) is None and monitor.slower_than(0.0) is None
+
+
+def test_the_prediction_is_the_relative_motion_in_the_current_the_laws_used():
+    # In a 0.3 m/s cross current the still-water model misses the Munk moment and the drag of
+    # the water speed; given the current, the prediction is the plant's (nominal vehicle).
+    from auv_smc_ros.core.currents import ConstantCurrent
+    from auv_smc_ros.core.vehicle import dynamics, PlantParams
+    vehicle = VehicleParams()
+    x0 = np.array([1.0, 2.0, 0.7, 0.5, 0.05, 0.02])
+    tau = np.array([5.0, 1.0])
+    current = (0.1, -0.28)
+    expected = dynamics(0.0, x0, tau, PlantParams(vehicle, current=ConstantCurrent(*current)))
+    estimator = StateEstimator(EstimatorConfig(True, bias_time=0.0), vehicle, count=3)
+    np.testing.assert_allclose(estimator._derivative(x0, tau, np.zeros(3), current), expected,
+                               rtol=1e-12, atol=1e-12)
+    still = dynamics(0.0, x0, tau, PlantParams(vehicle))
+    assert abs(still[5] - expected[5]) > 0.05      # the Munk moment: > 0.05 rad/s^2 here
+    # N vehicles, each with its own current, give each the single vehicle's bits.
+    states = np.array([x0, x0 + 0.1, x0 - 0.1])
+    currents = (np.array([0.1, 0.0, -0.2]), np.array([-0.28, 0.3, 0.0]))
+    config = EstimatorConfig(True, current_model=True)
+    many = StateEstimator(config, vehicle, count=3)
+    many.correct(0, states)
+    many.predict(0, np.zeros((3, 2)))
+    many.predict(MS, np.tile(tau, (3, 1)), currents)
+    for i in range(3):
+        one = StateEstimator(config, vehicle)
+        one.correct(0, states[i:i + 1])
+        one.predict(0, np.zeros(2))
+        one.predict(MS, tau, (currents[0][i], currents[1][i]))
+        np.testing.assert_array_equal(many.state[i], one.state[0])
+        # Without current_model the current is not used: the still-water prediction.
+        still = StateEstimator(EstimatorConfig(True), vehicle)
+        still.correct(0, states[i:i + 1])
+        still.predict(0, np.zeros(2))
+        still.predict(MS, tau, (currents[0][i], currents[1][i]))
+        assert not np.array_equal(still.state[0], one.state[0])
+
+
+def test_the_tuned_design_flies_the_way_points_in_a_current():
+    # With the still-water prediction the estimate was 23 deg and 1.4 m off on the exact state
+    # in a 0.3 m/s current, and way-points 4-7 were given up; in the current: 7 deg, 0.22 m.
+    scenario = load_scenario('ros_waypoints').with_overrides(
+        navigation='low', tuning='navigation', uncertainty=0.2, seed=0, current=(0.3, 0.0))
+    assert scenario.controller.estimator.current_model     # a declared current
+    assert not scenario.with_overrides(current=None).controller.estimator.current_model
+    trajectory = scenario.with_overrides(navigation='off').run()
+    metrics = trajectory_metrics(trajectory)
+    assert metrics['reached'] and metrics['visited'] and not metrics['missed_waypoints']
+    error = trajectory.estimate - trajectory.state
+    assert np.nanmax(np.hypot(error[:, 0], error[:, 1])) < 0.3
+    assert np.nanmax(np.abs(np.degrees(np.angle(np.exp(1j * error[:, 2]))))) < 8.0

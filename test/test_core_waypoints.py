@@ -138,9 +138,10 @@ def random_walks(seed, count, steps, mission):
                                                        max_failed_approaches=2),
                                   MissRule(capture_line=False, max_failed_approaches=1),
                                   PAPER_RULE])
-def test_batch_follows_the_single_supervisor_exactly(rule):
+@pytest.mark.parametrize('margin', [0.0, 0.8])
+def test_batch_follows_the_single_supervisor_exactly(rule, margin):
     points = np.array([[3.0, 0.0], [3.0, 0.0], [6.0, 2.0], [2.0, 6.0], [0.0, 0.0]])
-    mission = Mission(points, 2.0, 1.0, rule)
+    mission = Mission(points, 2.0, 1.0, rule, ball_margin=margin)
     count, steps = 64, 300
     positions = random_walks(3, count, steps, mission)
     batch = BatchProgress(mission, count)
@@ -199,6 +200,49 @@ def test_closed_loop_with_a_wide_turn_misses_points_and_never_circles_forever():
     for key in ('missed_waypoints', 'goal_failed', 'goal_failed_time', 'switch_times',
                 'reached', 'final_distance'):
         assert batch[key] == metrics[key], key
+
+
+def test_a_ball_margin_switches_inside_eps_i_or_at_the_capture_line_after_entering_it():
+    mission = Mission(LINE.waypoints, 1.0, 0.5, ball_margin=0.6)
+    assert mission.switch_radius == pytest.approx(0.4)
+    # Straight through p_1: within eps_i at x = 9.1 but the switch waits for 0.4 m.
+    sup = WaypointSupervisor(mission)
+    sigmas = walk(sup, [(0.0, 0.0), (9.1, 0.0), (9.5, 0.0), (9.7, 0.0)])
+    assert sigmas == [0, 0, 0, 1]
+    assert sup.events[0].kind is EventKind.REACHED and sup.events[0].distance == \
+        pytest.approx(0.3)
+    # 0.7 m beside p_1: inside eps_i, never inside 0.4 m; reached at the capture line.
+    sup = WaypointSupervisor(mission)
+    walk(sup, [(0.0, 0.0), (9.5, 0.7), (9.9, 0.7), (10.2, 0.7)])
+    assert sup.sigma == 1 and [e.kind for e in sup.events] == [EventKind.REACHED]
+    assert sup.events[0].distance == pytest.approx(np.hypot(0.2, 0.7))
+    # 1.5 m beside it: never within eps_i, missed at the line as without a margin.
+    sup = WaypointSupervisor(mission)
+    walk(sup, [(0.0, 0.0), (9.5, 1.5), (10.2, 1.5)])
+    assert sup.missed == [0]
+    for bad in (-0.1, 1.0, float('nan')):
+        with pytest.raises(ConfigError, match='ball_margin'):
+            Mission(LINE.waypoints, 1.0, 0.5, ball_margin=bad)
+
+
+def test_metrics_count_the_balls_the_true_position_entered():
+    from auv_smc_ros.core.metrics import balls_entered
+    waypoints = np.array([[1.0, 0.0], [4.0, 0.0], [8.0, 0.0]])
+    state = np.zeros((6, 6))
+    state[:, 0] = [0.0, 0.5, 1.2, 3.0, 6.0, 7.9]
+    state[3, 1] = 1.2     # p_2's switch 1.2 m away (the supervisor read a drifted position)
+    sigma = np.array([0, 0, 1, 2, 2, 2])
+    np.testing.assert_array_equal(balls_entered(state, sigma, waypoints, 1.0), [True, False])
+    m = compute_metrics(np.arange(6.0), state, np.zeros((6, 2)), sigma, waypoints, 0.5, 1.0,
+                        acceptance_radius=1.0, events=[])
+    assert m['reached'] and not m['visited'] and not m['reached_held']
+    state[3, :2] = (3.4, 0.7)     # 0.92 m from p_2
+    m = compute_metrics(np.arange(6.0), state, np.zeros((6, 2)), sigma, waypoints, 0.5, 1.0,
+                        acceptance_radius=1.0, events=[])
+    assert m['visited'] and m['reached_held']
+    # The sample at which sigma passes a point counts for it; a jump over a point too.
+    np.testing.assert_array_equal(
+        balls_entered(state, np.array([0, 0, 0, 2, 2, 2]), waypoints, 1.0), [True, True])
 
 
 def test_metrics_tell_misses_from_reached_points():

@@ -1,6 +1,7 @@
 """The navigation model through the nodes: noisy odom, odom/truth, control ticks (issue 15)."""
 
 from dataclasses import replace
+import time
 
 from auv_smc_ros.analysis.rundata import load_run
 from auv_smc_ros.core.metrics import trajectory_metrics
@@ -120,3 +121,84 @@ def test_estimator_on_exact_odometry_answers_each_odometry_and_reruns(tmp_path):
     np.testing.assert_allclose(result.tau, trajectory.tau, rtol=0, atol=1e-9)
     from auv_smc_ros.analysis.rerun import rerun
     assert rerun(bag).ok
+
+
+def test_controller_timer_runs_between_slow_odometry_on_sim_time_and_warns(ros_context):
+    # A stack without control ticks: /clock in 10 ms steps, odometry at 10 Hz. The controller's
+    # own 100 Hz timer (on the node clock, use_sim_time) answers every period, predicting with
+    # the estimator between samples; it is told to expect 100 Hz odometry and says so.
+    from auv_smc_ros.core.scenario import controller_to_parameters
+    from auv_smc_ros.nodes import qos
+    from auv_smc_ros.nodes.controller import ControllerNode
+    from auv_smc_ros.nodes.conversions import (points_to_path, state_to_odometry, time_to_ns,
+                                               wrench_to_tau)
+    from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import WrenchStamped
+    from nav_msgs.msg import Odometry, Path
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+    tuned = navigated('ros_dp', 1.0).with_overrides(tuning='navigation').controller
+    gains = {k: v for k, v in controller_to_parameters(tuned).items()
+             if k.split('.')[0] in ('estimator', 'dp', 'lemma1')}
+    controller = ControllerNode(context=ros_context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in dict(
+            gains, control_trigger='timer', control_rate=100.0, odom_rate=100.0,
+            use_sim_time=True, diagnostics_period=0.5, odom_timeout=1.0).items()])
+    driver = Node('slow_odometry', context=ros_context)
+    clock_pub = driver.create_publisher(Clock, '/clock', qos.CLOCK)
+    odom_pub = driver.create_publisher(Odometry, 'odom', qos.STREAM)
+    plan_pub = driver.create_publisher(Path, 'plan', qos.LATCHED)
+    wrenches, warnings = [], []
+    driver.create_subscription(WrenchStamped, 'wrench_cmd', wrenches.append, qos.STREAM)
+    driver.create_subscription(
+        DiagnosticArray, '/diagnostics',
+        lambda msg: warnings.extend(s.message for s in msg.status
+                                    if 'slower than the declared' in s.message),
+        qos.DIAGNOSTICS)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(controller)
+    executor.add_node(driver)
+    try:
+        plan_pub.publish(points_to_path([[8.0, 10.0]]))
+        ms = 1_000_000
+        odometry = 0
+        for k in range(1, 301):
+            now = k * 10 * ms
+            clock_pub.publish(Clock(clock=Time(sec=now // 10**9, nanosec=now % 10**9)))
+            if k % 10 == 1:      # 10 Hz, the vehicle at 0.5 m/s along x
+                t = now * 1e-9
+                odom_pub.publish(state_to_odometry([0.5 * t, 0.0, 0.0, 0.5, 0.0, 0.0], now))
+                odometry += 1
+            deadline = time.monotonic() + 2.0
+            while time.monotonic() < deadline and (
+                    controller.get_clock().now().nanoseconds < now
+                    or (controller.last_accepted_odom_ns is not None
+                        and not any(time_to_ns(w.header.stamp) == now for w in wrenches[-3:]))):
+                executor.spin_once(timeout_sec=0.01)
+        for _ in range(20):
+            executor.spin_once(timeout_sec=0.01)
+    finally:
+        executor.shutdown()
+        driver.destroy_node()
+        controller.destroy_node()
+    stamps = [time_to_ns(w.header.stamp) for w in wrenches]
+    assert odometry == 30 and controller.rejected_odometry == 0
+    # One command per 10 ms period of the node clock from the first odometry on, stamped so.
+    assert len(stamps) >= 280 and len(set(stamps)) == len(stamps)
+    assert np.all(np.diff(stamps) == 10 * ms), np.unique(np.diff(stamps))
+    # Between odometry samples the estimate moves, so the commands do too (not held).
+    taus = np.array([wrench_to_tau(w) for w in wrenches])
+    within = [np.ptp(taus[i:i + 9], axis=0).sum() for i in range(11, len(taus) - 9, 10)]
+    assert np.median(within) > 0.0
+    assert warnings and '10.0 Hz' in warnings[0] and '100 Hz' in warnings[0], warnings
+
+
+def test_controller_refuses_a_bad_control_trigger_or_rate(ros_context):
+    from auv_smc_ros.nodes.controller import ControllerNode
+    from rclpy.exceptions import InvalidParameterValueException
+    for name, value in (('control_trigger', 'clock'), ('control_rate', 0.0)):
+        with pytest.raises((ValueError, InvalidParameterValueException), match=name):
+            ControllerNode(context=ros_context,
+                           parameter_overrides=[Parameter(name, value=value)])

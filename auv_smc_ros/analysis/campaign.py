@@ -468,7 +468,9 @@ def navigation_summary(table: RunTable) -> dict:
     Return the navigation figures of a cell's runs (empty without chattering ratios).
 
     ``held`` (count: final true distance within eps_n + 0.5 m), ``holding`` (count: also
-    within it for >= :data:`HOLD_TARGET` of the last 30 s), and for each of
+    within it for >= :data:`HOLD_TARGET` of the last 30 s), ``visited`` (count: the true
+    position entered every intermediate ball), ``reached_held`` (count: visited, none missed,
+    not failed, and held), and for each of
     :data:`~auv_smc_ros.analysis.run_table.RATIOS` ``{'median', 'worst'}``.
     """
     ratios = {name: np.asarray(table[name], dtype=float) for name in RATIOS}
@@ -477,7 +479,9 @@ def navigation_summary(table: RunTable) -> dict:
     held = np.asarray(table['held'], dtype=bool)
     out = {'held': int(held.sum()),
            'holding': int(np.count_nonzero(held & (np.asarray(table['hold_fraction'])
-                                                   >= HOLD_TARGET)))}
+                                                   >= HOLD_TARGET))),
+           'visited': int(np.count_nonzero(table['visited'])),
+           'reached_held': int(np.count_nonzero(table['reached_held']))}
     for name, values in ratios.items():
         out[name] = {'median': float(np.nanmedian(values)), 'worst': float(np.nanmax(values))}
     return out
@@ -768,9 +772,10 @@ def navigation_table(cases: Sequence[CaseResult]) -> List[str]:
     """
     Return the markdown lines of the navigation figures (none when no cell has them).
 
-    Per cell: success (the strict ball test), held (final true distance within eps_n + 0.5 m),
-    holding (and >= 90 % of the last 30 s), and the chattering ratios to the same runs on the
-    exact state, median / worst.
+    Per cell: success (the strict ball test), the true position in every intermediate ball,
+    reached (those, and the final true distance within eps_n + 0.5 m), held (that final
+    test), holding (and >= 90 % of the last 30 s), and the chattering ratios to the same runs
+    on the exact state, median / worst.
     """
     rows = [c for c in cases if 'tv_ratio_u' in c.summary]
     if not rows:
@@ -778,12 +783,14 @@ def navigation_table(cases: Sequence[CaseResult]) -> List[str]:
     extra = [name for name in rows[0].labels if name not in ('mission', 'case')]
     lines = ['', '## On a navigation solution: chattering beside success', '',
              'Ratios to the same run (plant, seed, design) on the exact state, median / worst; '
-             'held: the final true distance within eps_n + 0.5 m; holding: also for >= 90 % '
-             'of the last 30 s.', '',
+             'success: the strict test (eps_n + 0.05 m); true balls: the true position entered '
+             'every intermediate ball (eps_i) while it was current; held: the final true '
+             'distance within eps_n + 0.5 m; reached (nav.): true balls, none missed, not '
+             'failed, and held; holding: held also for >= 90 % of the last 30 s.', '',
              '| mission | case |' + ''.join(f' {n} |' for n in extra)
-             + ' success | held | holding | TV x tau_u | TV x tau_r | energy x | peak x tau_u '
-             '| peak x tau_r |',
-             '|---|---|' + '---|' * len(extra) + '---|---|---|---|---|---|---|---|']
+             + ' success | true balls | reached (nav.) | held | holding | TV x tau_u '
+             '| TV x tau_r | energy x | peak x tau_u | peak x tau_r |',
+             '|---|---|' + '---|' * len(extra) + '---|---|---|---|---|---|---|---|---|---|']
     for c in rows:
         s = c.summary
         runs = s['runs']
@@ -791,6 +798,8 @@ def navigation_table(cases: Sequence[CaseResult]) -> List[str]:
                  for name in RATIOS]
         labels = ''.join(f' {c.labels.get(name, "")} |' for name in extra)
         lines.append(f'| {c.mission} | {c.case} |{labels} {100 * s["success_rate"]:.1f} % | '
+                     f'{100 * s["visited"] / runs:.1f} % | '
+                     f'{100 * s["reached_held"] / runs:.1f} % | '
                      f'{100 * s["held"] / runs:.1f} % | {100 * s["holding"] / runs:.1f} % | '
                      + ' | '.join(cells) + ' |')
     return lines

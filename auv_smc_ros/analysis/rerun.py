@@ -371,6 +371,7 @@ def rerun(path, controller: Optional[ControllerSource] = None, *, namespace: Opt
     tracker = CurrentTracker(controller.config)
     baseline = IlosTracker(controller.config)     # controller_type: ilos
     applied = np.zeros(2)
+    applied_current = None       # the current of the last law (the estimator's model)
     held = (0.0, 0.0)
     order = sorted(range(len(commands)), key=lambda i: commands[i][0])
     for index in order:
@@ -387,9 +388,10 @@ def rerun(path, controller: Optional[ControllerSource] = None, *, namespace: Opt
             if controller.config.estimator.enabled:
                 # The controller node's estimator: predicted with the command applied, then
                 # corrected by this sample (the node answers odometry the same way).
-                estimator.predict(stamp, applied)
+                estimator.predict(stamp, applied, applied_current)
                 estimator.correct(stamp, state)
                 state = estimator.state[0]
+            applied_current = current
             candidates = plans.in_flight_at(stamp) if asynchronous else [(0, plans.at(stamp))]
             values = None
             before, kept = baseline.state, None     # the baseline's memory: per candidate
@@ -483,6 +485,7 @@ def _rerun_ticks(path, source, chosen: str, topics: Dict[str, str], tick_topic: 
     next_sample = 0
     measured, measured_ns = None, None
     applied = np.zeros(2)
+    applied_current = None       # the current of the last law (the estimator's model)
     max_diff, worst = [0.0, 0.0], [(-1, 0), (-1, 0)]
     compared = unmatched = 0
     seen = set()
@@ -500,7 +503,7 @@ def _rerun_ticks(path, source, chosen: str, topics: Dict[str, str], tick_topic: 
         current = None
         if measured is not None:
             current = tracker.update(measured, measured_ns * 1e-9, applied)
-        estimator.predict(stamp, applied)
+        estimator.predict(stamp, applied, applied_current)
         for sample_ns in queued:
             estimator.correct(sample_ns, odom[sample_ns])
         values = (0.0, 0.0)
@@ -509,6 +512,7 @@ def _rerun_ticks(path, source, chosen: str, topics: Dict[str, str], tick_topic: 
                                        controller.final_radius, config, limits, current,
                                        baseline, measured_ns * 1e-9)
             values = (command.tau_u, command.tau_r)
+        applied_current = current
         recorded = commands.get(stamp)
         if recorded is None:
             unmatched += 1

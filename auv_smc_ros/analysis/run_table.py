@@ -10,10 +10,11 @@ entered, the DP law never engaged) is NaN here and null in Parquet.
 Columns (units): ``seed``; ``reached``, ``goal_failed`` (bool); ``time_to_ball``,
 ``dp_engaged_time``, ``goal_failed_time`` [s]; ``final_distance`` [m]; ``final_speed`` [m/s];
 ``max_abs_tau_u``, ``tv_tau_u`` [N]; ``max_abs_tau_r``, ``tv_tau_r`` [N m]; ``control_energy``
-[N^2 s]; ``duration`` [s]; ``samples``; on a navigation solution (issue 15) ``held`` (bool) and
-``hold_fraction`` (:func:`~auv_smc_ros.core.metrics.compute_metrics`), and the chattering ratios
-to the same run on the exact state ``tv_ratio_u``, ``tv_ratio_r``, ``energy_ratio``,
-``peak_ratio_u``, ``peak_ratio_r`` (NaN for a run without a navigation model); and two lists per
+[N^2 s]; ``duration`` [s]; ``samples``; on a navigation solution (issue 15) ``held``,
+``visited``, ``reached_held`` (bool) and ``hold_fraction``
+(:func:`~auv_smc_ros.core.metrics.compute_metrics`), and the chattering ratios to the same run
+on the exact state ``tv_ratio_u``, ``tv_ratio_r``, ``energy_ratio``, ``peak_ratio_u``,
+``peak_ratio_r`` (NaN for a run without a navigation model); and two lists per
 run, the way-point switch times [s]
 (``switch_times``) and the indices of the way-points given up (``missed_waypoints``), and the
 largest cross-track error of each leg [m] (``cross_track_max``, NaN for a leg not flown), each
@@ -36,7 +37,7 @@ RATIOS = ('tv_ratio_u', 'tv_ratio_r', 'energy_ratio', 'peak_ratio_u', 'peak_rati
 FLOATS = ('final_distance', 'final_speed', 'max_abs_tau_u', 'max_abs_tau_r', 'tv_tau_u',
           'tv_tau_r', 'control_energy', 'duration', 'hold_fraction')
 #: Boolean columns.
-FLAGS = ('reached', 'goal_failed', 'held')
+FLAGS = ('reached', 'goal_failed', 'held', 'visited', 'reached_held')
 #: List columns (a variable number of values per run) and their element types.
 LISTS = {'switch_times': np.float64, 'missed_waypoints': np.int64,
          'cross_track_max': np.float64}
@@ -238,7 +239,8 @@ def csv_rows(table: RunTable, prefix: str) -> Iterable[str]:
     """Return the lines of ``runs.csv`` for a table, each starting with ``prefix``."""
     columns = ('reached', 'time_to_ball', 'final_distance', 'final_speed', 'tv_tau_u',
                'tv_tau_r', 'control_energy', 'max_abs_tau_u', 'max_abs_tau_r',
-               'dp_engaged_time', 'held', 'hold_fraction') + RATIOS
+               'dp_engaged_time', 'held', 'hold_fraction') + RATIOS \
+        + ('visited', 'reached_held')
     legs = table.lists('cross_track_max')   # the largest of a run's legs: cross_track
     for i in range(len(table)):
         values = []
@@ -256,7 +258,7 @@ def csv_rows(table: RunTable, prefix: str) -> Iterable[str]:
 #: The header of ``runs.csv`` after the label columns.
 CSV_HEADER = ('seed,reached,time_to_ball,final_distance,final_speed,tv_tau_u,tv_tau_r,'
               'control_energy,max_abs_tau_u,max_abs_tau_r,dp_engaged_time,held,hold_fraction,'
-              + ','.join(RATIOS) + ',cross_track')
+              + ','.join(RATIOS) + ',visited,reached_held,cross_track')
 
 __all__ = ['arrow_table', 'concat_tables', 'CSV_HEADER', 'csv_rows', 'FLAGS', 'FLOATS',
            'LISTS', 'OPTIONAL_TIMES', 'parquet_available', 'ParquetWriter', 'RATIOS',

@@ -406,17 +406,24 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
         return (bool(final_leg.all()), not final_leg.any() and not failed.any(),
                 bool(failed.any()))
 
+    applied_current = None    # the current the laws used with prev_tau (the estimator's model)
+    # The true position in each intermediate ball while it was current (metrics.balls_entered),
+    # tracked where the supervisor does not test the true state itself.
+    entry = _BallEntry(mission, count) if nav is not None or mission.ball_margin > 0 else None
     for k in range(rows):
         t = k * control_period
         if nav is None:
             # The transition (43) and the miss rule; with the paper's rule a screen skips the
             # call when it would change nothing, which is almost every sample.
+            old_sigma = sigma
             if (k == 0 or progress.may_change(x)) and (progress.update(t, x) or laws is None):
                 laws = refresh(t)
+            if entry is not None:
+                entry.sample(x, old_sigma, sigma, progress.targets)
             z, z_time = x, t
         else:
             changed = laws is None
-            estimator.predict(k * step_ns, prev_tau)
+            estimator.predict(k * step_ns, prev_tau, applied_current)
             for sample in nav.step(k, x):
                 valid = sample.valid
                 if valid.any():
@@ -433,8 +440,10 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
                     # As the single run: the supervisor sees each sample at its stamp.
                     changed |= progress.update(sample.stamp_step * control_period,
                                                tested, valid)
+            old_sigma = sigma
             if changed:
                 laws = refresh(t)
+            entry.sample(x, old_sigma, sigma, progress.targets)
             z, z_time = held, held_time
             observed = held
             if estimator.state is not None:
@@ -452,6 +461,7 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
                 current = (0.0, 0.0)
             else:
                 current = clip_speed(*currents.velocity(t)[:2], max_speed)
+        applied_current = current
         if baseline is not None:
             tau[:, 0], tau[:, 1] = baseline.command(z, z_time, targets, progress.final_leg,
                                                     mission.final_radius)
@@ -530,6 +540,10 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
         missed = [e.index for e in progress.events[i] if e.kind is EventKind.MISSED]
         failed = not np.isnan(failed_time[i])
         reached = bool(sigma[i] >= last and not missed and not failed and distance[i] <= ball)
+        # On the exact state, margin 0: a way-point is entered exactly when it is not missed.
+        visited = bool(entry.visited(i, sigma[i])) if entry is not None \
+            else bool(sigma[i] >= last and not missed)
+        held = bool(distance[i] <= hold_radius)
         metrics.append({
             'switch_times': switches[i],
             'dp_engaged_time': None if np.isnan(engaged[i]) else float(engaged[i]),
@@ -549,7 +563,10 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
             'cross_track_max': xte.worst_of(i),
             'cross_track_rms': xte.rms_of(i),
             'reached': reached,
-            'held': bool(distance[i] <= hold_radius),
+            'held': held,
+            'visited': visited,
+            'reached_held': bool(sigma[i] >= last and visited and not missed and not failed
+                                 and held),
             'hold_fraction': float(held_samples[i] / window_samples),
         })
         if actuators is not None:
@@ -575,6 +592,7 @@ def compiled_unsupported(mission: Mission, controller: ControllerConfig, disturb
         (controller.controller_type is not ControllerType.SMC, 'the ILOS baseline'),
         (uses_odometry(navigation, controller, mission),
          'the navigation model, the estimator or the windowed ball test'),
+        (mission.ball_margin > 0, 'the ball margin'),
         (CurrentTracker(controller).enabled and not current_input, 'the current observer'),
         (actuators is not None, 'the REMUS actuators'),
         (record, 'recorded samples'),
@@ -604,6 +622,39 @@ def _compiled_inputs(kernel: Kernel, mission, controller, disturbance, currents,
         law_current = np.array([clip_speed(vn, ve, max_speed) for vn, ve in plant_current[0]],
                                dtype=float).reshape(count, 2)
     return disturbance_table(disturbance), plant_current, law_current
+
+
+class _BallEntry:
+    """Whether the true position entered each intermediate ball while it was current (N)."""
+
+    def __init__(self, mission: Mission, count: int) -> None:
+        self.mission = mission
+        self.last = mission.n - 1
+        self.entered = np.zeros(count, dtype=bool)    # the current way-point's ball
+        self.all_entered = np.ones(count, dtype=bool)  # every one passed so far
+
+    def sample(self, x: np.ndarray, old_sigma: np.ndarray, sigma: np.ndarray,
+               targets: np.ndarray) -> None:
+        """Take the true states ``x`` of a sample at which sigma went from old to new."""
+        radius, points = self.mission.acceptance_radius, self.mission.waypoints
+        for i in np.flatnonzero(sigma != old_sigma):
+            # The sample at which sigma passed them counts for the way-points passed.
+            for j in range(int(old_sigma[i]), min(int(sigma[i]), self.last)):
+                inside = self.entered[i] if j == old_sigma[i] else False
+                inside = inside or bool(np.hypot(x[i, 0] - points[j, 0],
+                                                 x[i, 1] - points[j, 1]) <= radius)
+                self.all_entered[i] &= inside
+            self.entered[i] = False
+        active = sigma < self.last
+        if active.any():
+            inside = np.hypot(x[:, 0] - targets[:, 0], x[:, 1] - targets[:, 1]) <= radius
+            self.entered |= active & inside
+
+    def visited(self, i: int, sigma: int) -> bool:
+        """Return the figure of vehicle ``i`` at the end (its sigma then)."""
+        if sigma >= self.last:
+            return bool(self.all_entered[i])
+        return bool(self.all_entered[i] and sigma == self.last - 1 and self.entered[i])
 
 
 def simulate_scenarios(scenarios: Sequence, record: bool = False,

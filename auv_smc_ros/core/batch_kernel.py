@@ -375,6 +375,10 @@ def simulate_compiled(mission, law: tuple, true_vehicle, initial: np.ndarray, pa
             'reached': bool(sigma >= n - 1 and not misses and not failed
                             and distance[i] <= ball),
             'held': bool(distance[i] <= hold_radius),
+            # The exact state without a ball margin: a ball is entered when it is not missed.
+            'visited': bool(sigma >= n - 1 and not misses),
+            'reached_held': bool(sigma >= n - 1 and not misses and not failed
+                                 and distance[i] <= hold_radius),
             'hold_fraction': float(scalars[i, M_HELD] / scalars[i, M_WINDOW]),
         })
     return metrics

@@ -10,7 +10,12 @@ runs at its own rate (issue 15):
   error the nominal model does not know: horizontal in the earth frame, where a current or a
   push is fixed, so that it stays learnt while the vehicle turns; and of the yaw rate),
   integrated with RK4 over the time since the last control instant; so between odometry
-  samples the estimate moves as the vehicle does, instead of being held;
+  samples the estimate moves as the vehicle does, instead of being held. With
+  ``current_model`` and given the current the laws used with that command (the controller's
+  current estimate, or its input), the model is the one of relative motion in that current
+  (:func:`~auv_smc_ros.core.vehicle.relative_forces`: the Munk moment and the drag act on the
+  water-relative velocity), so the bias only has to learn what the current estimate misses;
+  without one the still-water model (1)-(2);
 * **correction**, at each odometry sample: the innovation ``nu = z - x_hat(t_m)`` against the
   estimate at the sample's time ``t_m`` (kept for ``history`` seconds, so a delayed sample is
   compared with what was predicted for its time; the heading innovation wrapped) corrects the
@@ -35,7 +40,8 @@ from typing import Deque, Optional, Tuple
 
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.geometry import wrap_angle
-from auv_smc_ros.core.vehicle import dynamics, PlantParams, STATE_SIZE, VehicleParams
+from auv_smc_ros.core.vehicle import (dynamics, PlantParams, relative_forces, STATE_SIZE,
+                                      VehicleParams)
 import numpy as np
 
 #: The time constants, by parameter name, and the state columns they correct.
@@ -63,6 +69,9 @@ class EstimatorConfig:
     history : float
         How far back the estimates are kept for delayed samples [s] (older samples are
         compared with the oldest kept).
+    current_model : bool
+        Predict with the model of relative motion in the current the laws use (their current
+        estimate or input) instead of the still-water model (default: still water).
 
     """
 
@@ -73,12 +82,15 @@ class EstimatorConfig:
     yaw_rate_time: float = 0.3
     bias_time: float = 2.0
     history: float = 1.0
+    current_model: bool = False
 
     def __post_init__(self) -> None:
         """Validate: time constants finite and > 0, bias time and history >= 0."""
-        if not isinstance(self.enabled, (bool, np.bool_)):
-            raise ConfigError(f'estimator.enabled must be true or false, got {self.enabled!r}')
-        object.__setattr__(self, 'enabled', bool(self.enabled))
+        for name in ('enabled', 'current_model'):
+            value = getattr(self, name)
+            if not isinstance(value, (bool, np.bool_)):
+                raise ConfigError(f'estimator.{name} must be true or false, got {value!r}')
+            object.__setattr__(self, name, bool(value))
         for name, _ in TIME_CONSTANTS:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
@@ -97,7 +109,8 @@ class EstimatorConfig:
     def as_mapping(self) -> dict:
         """Return the scenario file's ``estimator`` mapping."""
         return {'enabled': self.enabled, **{name: getattr(self, name) for name in
-                                            ESTIMATOR_NUMBERS}}
+                                            ESTIMATOR_NUMBERS},
+                'current_model': self.current_model}
 
 
 #: The numeric fields of :class:`EstimatorConfig`.
@@ -148,41 +161,79 @@ class StateEstimator:
         """Forget everything (an odometry timeout: the next sample initialises again)."""
         self.__init__(self.config, self._plant.vehicle, self.count)
 
-    def _derivative(self, x, tau, bias):
-        """Return the nominal model plus the bias (earth-frame north, east in u, v; yaw in r)."""
-        d = dynamics(0.0, x, tau, self._plant)
+    def _derivative(self, x, tau, bias, current=None):
+        """
+        Return the nominal model plus the bias (earth-frame north, east in u, v; yaw in r).
+
+        ``current`` ``(V_north, V_east)`` [m/s] (floats, or (N,) arrays): the model of relative
+        motion in that constant current; None: still water.
+        """
         if x.ndim == 1:
             psi = float(x[2])
             cos_psi, sin_psi = math.cos(psi), math.sin(psi)
         else:
             cos_psi, sin_psi = np.cos(x[..., 2]), np.sin(x[..., 2])
+        if current is None:
+            d = dynamics(0.0, x, tau, self._plant)
+        else:
+            d = self._relative_derivative(x, tau, current, cos_psi, sin_psi)
         d[..., 3] += cos_psi * bias[..., 0] + sin_psi * bias[..., 1]
         d[..., 4] += cos_psi * bias[..., 1] - sin_psi * bias[..., 0]
         d[..., 5] += bias[..., 2]
         return d
 
-    def predict(self, now_ns: int, tau: np.ndarray) -> None:
+    def _relative_derivative(self, x, tau, current, cos_psi, sin_psi) -> np.ndarray:
+        """Kinematics (1) and the relative-motion kinetics in the constant ``current``."""
+        vp = self.vehicle
+        v_north, v_east = current
+        u, v, r = x[..., 3], x[..., 4], x[..., 5]
+        if x.ndim == 1:
+            u, v, r = float(u), float(v), float(r)
+            v_north, v_east = float(v_north), float(v_east)
+        u_c = v_north * cos_psi + v_east * sin_psi
+        v_c = v_east * cos_psi - v_north * sin_psi
+        force_x, force_y, moment_n = relative_forces(vp, u, v, r, (u_c, v_c, 0.0, 0.0))
+        d = np.empty(x.shape)
+        d[..., 0] = u * cos_psi - v * sin_psi
+        d[..., 1] = u * sin_psi + v * cos_psi
+        d[..., 2] = r
+        d[..., 3] = vp.M1 * (force_x + tau[..., 0])
+        d[..., 4] = vp.M2 * force_y
+        d[..., 5] = vp.M3 * (moment_n + tau[..., 1])
+        return d
+
+    def predict(self, now_ns: int, tau: np.ndarray, current=None) -> None:
         """
         Advance the estimate to ``now_ns`` with the command ``tau`` (N, 2) held since the last.
 
-        The first call only sets the time. Disabled: nothing moves (the sample is held).
+        ``current`` ``(V_north, V_east)`` [m/s] (floats or (N,) arrays): the current the laws
+        used with that command (the model of relative motion in it, with ``current_model``);
+        None: still water. The first call only sets the time. Disabled: nothing moves (the
+        sample is held).
         """
         now_ns = int(now_ns)
+        if not self.config.current_model:
+            current = None
         if self._now_ns is not None and self.state is not None and self.config.enabled \
                 and now_ns > self._now_ns:
             dt = (now_ns - self._now_ns) * 1e-9
             tau = np.asarray(tau, dtype=float).reshape(self.count, 2)
+            if current is not None:
+                current = tuple(np.broadcast_to(np.asarray(c, dtype=float), (self.count,))
+                                for c in current)
             if self.count == 1:
                 # One vehicle: the plant's float path (the same values as the array path,
                 # several times faster), on a (6,) state.
                 x, tau, bias = self.state[0], tau[0], self.bias[0]
+                if current is not None:
+                    current = (current[0][0], current[1][0])
             else:
                 x, bias = self.state, self.bias
             half = 0.5 * dt
-            k1 = self._derivative(x, tau, bias)
-            k2 = self._derivative(x + half * k1, tau, bias)
-            k3 = self._derivative(x + half * k2, tau, bias)
-            k4 = self._derivative(x + dt * k3, tau, bias)
+            k1 = self._derivative(x, tau, bias, current)
+            k2 = self._derivative(x + half * k1, tau, bias, current)
+            k3 = self._derivative(x + half * k2, tau, bias, current)
+            k4 = self._derivative(x + dt * k3, tau, bias, current)
             x = (x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)).reshape(self.count,
                                                                            STATE_SIZE)
             x[:, 2] = wrap_angle(x[:, 2])

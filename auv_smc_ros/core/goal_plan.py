@@ -68,7 +68,8 @@ class GoalPlan:
 
 def plan_goal(poses, acceptance_radius: float, final_radius: float, goal_index: int = 0,
               number_of_loops: int = 0, rule: Optional[MissRule] = None,
-              max_points: int = MAX_WAYPOINTS) -> GoalPlan:
+              max_points: int = MAX_WAYPOINTS, ball_window: float = 0.0,
+              ball_margin: float = 0.0) -> GoalPlan:
     """
     Turn a goal's poses into the mission the supervisor flies, as Nav2 orders them.
 
@@ -86,6 +87,8 @@ def plan_goal(poses, acceptance_radius: float, final_radius: float, goal_index: 
         The supervisor's missed-way-point rule (default: :class:`MissRule`'s defaults).
     max_points : int
         Largest number of way-points of the expanded mission.
+    ball_window, ball_margin : float
+        The supervisor's ball test (:class:`~auv_smc_ros.core.waypoints.Mission`) [s], [m].
 
     Returns
     -------
@@ -119,7 +122,7 @@ def plan_goal(poses, acceptance_radius: float, final_radius: float, goal_index: 
     keep[list(dropped)] = False
     try:
         mission = Mission(collapsed, acceptance_radius, final_radius,
-                          MissRule() if rule is None else rule)
+                          MissRule() if rule is None else rule, ball_window, ball_margin)
     except ConfigError as err:
         raise GoalRejected(str(err)) from None
     return GoalPlan(mission, tuple(int(i) for i in index[keep]), tuple(dropped))

@@ -22,6 +22,32 @@ def switch_times(t: np.ndarray, sigma: np.ndarray) -> list:
     return times
 
 
+def balls_entered(state: np.ndarray, sigma: np.ndarray, waypoints: np.ndarray,
+                  acceptance_radius: float) -> np.ndarray:
+    """
+    Tell, per intermediate way-point, whether the TRUE position entered its ball while current.
+
+    Way-point j (j < n - 1) is current at sample k when ``sigma[k-1] <= j <= sigma[k]`` (the
+    sample at which sigma passed it included; sigma starts at 0); it was entered when the state
+    was within ``acceptance_radius`` (eps_i) of p_j at such a sample. On the exact state every
+    REACHED way-point is entered; on a navigation solution the supervisor switches on the
+    odometry, and this is the test on the truth (issue 15). ``sigma`` as the metrics use it: the
+    point the goal failed at after a failure. Returns (n - 1,) bools.
+    """
+    state = np.asarray(state, dtype=float)
+    sigma = np.asarray(sigma, dtype=np.int64)
+    waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+    previous = np.concatenate(([0], sigma[:-1]))
+    entered = np.zeros(max(waypoints.shape[0] - 1, 0), dtype=bool)
+    for j in range(entered.size):
+        current = (previous <= j) & (j <= sigma)
+        if current.any():
+            inside = np.hypot(state[current, 0] - waypoints[j, 0],
+                              state[current, 1] - waypoints[j, 1]) <= acceptance_radius
+            entered[j] = bool(inside.any())
+    return entered
+
+
 def total_variation(signal: np.ndarray) -> float:
     """Sum of |signal[k+1] - signal[k]|: the chattering figure [units of the signal]."""
     signal = np.asarray(signal, dtype=float)
@@ -165,7 +191,12 @@ def compute_metrics(t, state, tau, sigma, waypoints, final_radius: float,
         ``reached`` (every ball visited in order, none missed, the goal not failed, and the
         final distance within eps_n + 0.05 m at the end);
         ``held`` (the final distance within eps_n + :data:`HOLD_MARGIN`) and ``hold_fraction``
-        (the fraction of the samples of the last :data:`HOLD_WINDOW` seconds within it).
+        (the fraction of the samples of the last :data:`HOLD_WINDOW` seconds within it);
+        ``visited`` (the true position entered every intermediate ball while it was current,
+        :func:`balls_entered` with eps_i; True when ``acceptance_radius`` is not given) and
+        ``reached_held`` (visited, none missed, the goal not failed, and held: the way-point
+        mission's success on a navigation solution, whose drift the final test allows for
+        as the issue's DP target does).
 
     """
     t = np.asarray(t, dtype=float)
@@ -197,6 +228,9 @@ def compute_metrics(t, state, tau, sigma, waypoints, final_radius: float,
                                    0.0 if acceptance_radius is None else acceptance_radius)
     final_distance = float(distance[-1])
     visited_all = engaged.size > 0 and bool(np.all(np.diff(sigma) >= 0))
+    entered = True if acceptance_radius is None else bool(
+        balls_entered(state, sigma, waypoints, acceptance_radius).all())
+    held = bool(final_distance <= final_radius + HOLD_MARGIN)
     return {
         'switch_times': switch_times(t, sigma),
         'dp_engaged_time': float(t[engaged[0]]) if engaged.size else None,
@@ -217,7 +251,10 @@ def compute_metrics(t, state, tau, sigma, waypoints, final_radius: float,
         'cross_track_rms': _none_for_nan(xte_rms),
         'reached': bool(visited_all and not missed and not failed.size
                         and final_distance <= final_radius + BALL_TOLERANCE),
-        'held': bool(final_distance <= final_radius + HOLD_MARGIN),
+        'held': held,
+        'visited': entered,
+        'reached_held': bool(visited_all and entered and not missed and not failed.size
+                             and held),
         'hold_fraction': float(np.mean(distance[t >= t[-1] - HOLD_WINDOW]
                                        <= final_radius + HOLD_MARGIN)),
     }

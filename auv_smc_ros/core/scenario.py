@@ -243,7 +243,8 @@ class Scenario:
         object.__setattr__(self, 'tuning', Tuning.parse(self.tuning))
         if self.tuning is Tuning.NAVIGATION:
             controller, mission = tune_for_navigation(self.controller, self.mission,
-                                                      self.navigation, self.control_period)
+                                                      self.navigation, self.control_period,
+                                                      self.declared_current())
             object.__setattr__(self, 'controller', controller)
             object.__setattr__(self, 'mission', mission)
         if not (np.isfinite(self.duration) and self.duration > 0):
@@ -478,13 +479,15 @@ def parse_controller(data: Any, vehicle: VehicleParams, source: str = '<controll
 
 def _estimator(section: '_Section') -> EstimatorConfig:
     """Validate the controller's optional ``estimator`` mapping."""
-    enabled = section.get('enabled', False)
-    if not isinstance(enabled, bool):
-        raise ConfigError(f'{section.source}: {section.name("enabled")} must be true or false, '
-                          f'got {enabled!r}')
-    config = EstimatorConfig(enabled, **{name: section.number(name, getattr(EstimatorConfig,
-                                                                            name))
-                                         for name in ESTIMATOR_NUMBERS})
+    flags = {}
+    for name in ('enabled', 'current_model'):
+        flags[name] = section.get(name, False)
+        if not isinstance(flags[name], bool):
+            raise ConfigError(f'{section.source}: {section.name(name)} must be true or false, '
+                              f'got {flags[name]!r}')
+    config = EstimatorConfig(flags['enabled'], current_model=flags['current_model'],
+                             **{name: section.number(name, getattr(EstimatorConfig, name))
+                                for name in ESTIMATOR_NUMBERS})
     section.finish()
     return config
 
@@ -610,6 +613,7 @@ def scenario_to_mapping(scenario: 'Scenario') -> dict:
                     'acceptance_radius': scenario.mission.acceptance_radius,
                     'final_radius': scenario.mission.final_radius,
                     'ball_window': scenario.mission.ball_window,
+                    'ball_margin': scenario.mission.ball_margin,
                     **miss_rule_to_mapping(scenario.mission.rule)},
         'controller': controller_to_mapping(scenario.controller),
         'simulation': {'duration': float(scenario.duration),
@@ -643,7 +647,8 @@ def parse_scenario(data: Any, source: str = '<scenario>', base: Optional[Path] =
         m = top.section('mission')
         mission = Mission(_waypoints(m.get('waypoints'), source),
                           m.number('acceptance_radius', 1.0), m.number('final_radius', 0.5),
-                          parse_miss_rule(m), m.number('ball_window', 0.0))
+                          parse_miss_rule(m), m.number('ball_window', 0.0),
+                          m.number('ball_margin', 0.0))
         m.finish()
         controller = parse_controller(top.get('controller'), vehicle, source)
         s = top.section('simulation')

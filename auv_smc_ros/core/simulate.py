@@ -274,6 +274,7 @@ def simulate(mission: Mission, controller: ControllerConfig, plant: PlantParams,
         estimate_log = np.full((rows, STATE_SIZE), np.nan)
         step_ns = int(round(control_period * 1e9))
     held, held_time = None, None
+    applied_current = None     # the current the laws used with tau (the estimator's model)
     if actuators is not None:
         actuated = ActuatedPlant(plant, actuators)
         xa = initial_actuator_state(x)
@@ -284,7 +285,7 @@ def simulate(mission: Mission, controller: ControllerConfig, plant: PlantParams,
             sigma = trajectory_sigma(supervisor.update(t, x[:2]), supervisor)
             z, z_time = x, t
         else:
-            estimator.predict(k * step_ns, tau)
+            estimator.predict(k * step_ns, tau, applied_current)
             for sample in nav.step(k, x):
                 if sample.valid[0]:
                     held = sample.state[0]
@@ -307,6 +308,7 @@ def simulate(mission: Mission, controller: ControllerConfig, plant: PlantParams,
                 current = clip_speed(*current_input(t), max_speed)
             out = control_for_plan(z, supervisor.plan, mission.final_radius, controller,
                                    current, baseline, z_time)
+            applied_current = current
         command = limit_command(out.tau_u, out.tau_r, limits, out, bound)
         tau = np.array((command.tau_u, command.tau_r), dtype=float)
         state_log[k] = x

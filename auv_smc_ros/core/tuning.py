@@ -19,7 +19,13 @@ fly on it; each choice and its figure are in the README ("Flying on a navigation
 * the near-goal region: below ``radius = min(sigma_p, 0.4 (eps - settle))`` the Lemma-1 branch,
   blended into the laws over a band of the same width (instead of a switch at 1e-6 m);
 * the supervisor's ball test reads the mean position of the last :data:`BALL_WINDOW_SAMPLES`
-  odometry samples (at least one control period).
+  odometry samples (at least one control period), and switches from an intermediate way-point
+  within ``eps_i - margin``, ``margin = min(BALL_MARGIN_PER_SIGMA sigma_t, BALL_MARGIN_CAP
+  eps_i, eps_i - BALL_MIN_SIGMAS sigma_t)`` (not below 0) with ``sigma_t = sqrt(drift^2 +
+  white^2 / BALL_WINDOW_SAMPLES)`` the declared accuracy of that mean per axis: the true
+  position is then inside eps_i when sigma advances (a vehicle within eps_i that crosses the
+  capture line first has reached it there), while the smaller ball stays wide enough for the
+  tested position, scattered by sigma_t, to enter it.
 
 Idempotent: tuning a tuned design again gives the same design. A declared model that is not
 active (the exact state) leaves the design unchanged.
@@ -49,6 +55,12 @@ POSITION_TIME = (5.0, 20.0)
 POSITION_TIME_PER_NOISE = 100.0
 #: Odometry samples the supervisor's ball test averages.
 BALL_WINDOW_SAMPLES = 5
+#: Ball margin: this many declared standard deviations of the tested (windowed) position ...
+BALL_MARGIN_PER_SIGMA = 3.5
+#: ... at most this fraction of eps_i ...
+BALL_MARGIN_CAP = 0.6
+#: ... and the switch radius at least this many sigma_t.
+BALL_MIN_SIGMAS = 1.5
 
 
 class Tuning(enum.Enum):
@@ -75,8 +87,8 @@ def declared_position_sigma(navigation: NavigationConfig) -> float:
 
 
 def tune_for_navigation(controller: ControllerConfig, mission: Mission,
-                        navigation: NavigationConfig,
-                        control_period: float) -> Tuple[ControllerConfig, Mission]:
+                        navigation: NavigationConfig, control_period: float,
+                        declared_current=None) -> Tuple[ControllerConfig, Mission]:
     """
     Return the controller and mission (ball window) chosen for ``navigation`` (module notes).
 
@@ -90,6 +102,11 @@ def tune_for_navigation(controller: ControllerConfig, mission: Mission,
         The declared navigation accuracy and timing.
     control_period : float
         T_c [s] (the odometry period when the rate is 0).
+    declared_current : (float, float), optional
+        The scenario's declared current (V_north, V_east) [m/s]: with one, the estimator
+        predicts in the current the laws use (``estimator.current_model``); in still water
+        not (the current observer's estimate is then model error and noise, 0.05-0.1 m/s at
+        medium noise, which only adds prediction error).
 
     """
     if not navigation.active:
@@ -107,12 +124,19 @@ def tune_for_navigation(controller: ControllerConfig, mission: Mission,
         dp=replace(controller.dp, phi=phi, settle=settle),
         waypoint=replace(controller.waypoint, phi=phi),
         lemma1_radius=radius, lemma1_blend=radius,
-        estimator=replace(NAVIGATION_ESTIMATOR, position_time=position_time, history=history))
+        estimator=replace(NAVIGATION_ESTIMATOR, position_time=position_time, history=history,
+                          current_model=declared_current is not None))
     period = 1.0 / navigation.rate if navigation.rate > 0 else control_period
     window = (BALL_WINDOW_SAMPLES - 0.5) * period
-    return tuned, replace(mission, ball_window=window)
+    tested_sigma = math.sqrt(navigation.position_drift ** 2
+                             + navigation.position_noise ** 2 / BALL_WINDOW_SAMPLES)
+    margin = max(min(BALL_MARGIN_PER_SIGMA * tested_sigma,
+                     BALL_MARGIN_CAP * mission.acceptance_radius,
+                     mission.acceptance_radius - BALL_MIN_SIGMAS * tested_sigma), 0.0)
+    return tuned, replace(mission, ball_window=window, ball_margin=margin)
 
 
-__all__ = ['BALL_WINDOW_SAMPLES', 'declared_position_sigma', 'NAVIGATION_ESTIMATOR',
+__all__ = ['BALL_MARGIN_CAP', 'BALL_MARGIN_PER_SIGMA', 'BALL_MIN_SIGMAS', 'BALL_WINDOW_SAMPLES',
+           'declared_position_sigma', 'NAVIGATION_ESTIMATOR',
            'NAVIGATION_PHI', 'PHI_PER_SIGMA', 'POSITION_TIME', 'POSITION_TIME_PER_NOISE',
            'tune_for_navigation', 'Tuning']

@@ -26,6 +26,11 @@ declared **failed**: the plan becomes empty and the vehicle holds (zero command)
 ball resets the count (and leaving it again starts no failed approach until the vehicle has
 turned back towards the point); ``max_failed_approaches: 0`` neither counts nor fails.
 
+With a ball margin (``Mission.ball_margin`` > 0, a navigation solution: issue 15) sigma
+advances when the tested position is within eps_i - margin; a vehicle that was within eps_i but
+not within the smaller radius when it crosses the capture line has passed its closest approach
+inside the ball: the way-point counts as REACHED there (not missed).
+
 The rule's defaults leave the paper's missions unchanged (the vehicle enters every ball before
 it reaches any capture line, and settles on the final circle without receding): see
 ``test/test_core_waypoints.py``.
@@ -121,6 +126,13 @@ class Mission:
         ``ball_window`` seconds instead of the latest one [s]; 0 (default, the paper): the
         latest. On noisy odometry one sample inside the ball then does not switch the
         way-point (issue 15).
+    ball_margin : float
+        The supervisor switches from an intermediate way-point when the tested position is
+        within ``acceptance_radius - ball_margin`` (:attr:`switch_radius`) [m], in
+        [0, acceptance_radius); 0 (default, the paper): within eps_i. On a navigation
+        solution whose position is off by a drift, a margin of the declared accuracy keeps
+        the true position inside eps_i when sigma advances (issue 15). The metrics keep
+        eps_i on the true state.
 
     """
 
@@ -129,6 +141,7 @@ class Mission:
     final_radius: float = 0.5
     rule: MissRule = field(default_factory=MissRule)
     ball_window: float = 0.0
+    ball_margin: float = 0.0
 
     def __post_init__(self) -> None:
         """Validate shape, finiteness and radii; store a read-only copy of the points."""
@@ -160,6 +173,11 @@ class Mission:
         if not np.isfinite(value) or value < 0.0:
             raise ConfigError(f'mission.ball_window must be a finite number >= 0, got {value!r}')
         object.__setattr__(self, 'ball_window', value)
+        value = float(self.ball_margin)
+        if not np.isfinite(value) or not 0.0 <= value < self.acceptance_radius:
+            raise ConfigError(f'mission.ball_margin must be a finite number in [0, '
+                              f'acceptance_radius {self.acceptance_radius:g}), got {value!r}')
+        object.__setattr__(self, 'ball_margin', value)
         points.setflags(write=False)
         object.__setattr__(self, 'waypoints', points)
 
@@ -170,12 +188,13 @@ class Mission:
         return (np.array_equal(self.waypoints, other.waypoints)
                 and self.acceptance_radius == other.acceptance_radius
                 and self.final_radius == other.final_radius and self.rule == other.rule
-                and self.ball_window == other.ball_window)
+                and self.ball_window == other.ball_window
+                and self.ball_margin == other.ball_margin)
 
     def __hash__(self) -> int:
         """Hash the way-points' bytes, the radii, the rule and the window."""
         return hash((self.waypoints.tobytes(), self.acceptance_radius, self.final_radius,
-                     self.rule, self.ball_window))
+                     self.rule, self.ball_window, self.ball_margin))
 
     @property
     def n(self) -> int:
@@ -185,6 +204,11 @@ class Mission:
     def radius(self, sigma: int) -> float:
         """Ball radius of way-point ``sigma``: eps_i for i < n, eps_n for the last one."""
         return self.final_radius if sigma >= self.n - 1 else self.acceptance_radius
+
+    @property
+    def switch_radius(self) -> float:
+        """Radius of the supervisor's test of an intermediate way-point: eps_i - margin [m]."""
+        return self.acceptance_radius - self.ball_margin
 
     def remaining(self, sigma: int) -> np.ndarray:
         """Way-points still to visit, the current one first (what the ``plan`` topic carries)."""
@@ -222,7 +246,7 @@ def advance(position: Sequence[float], sigma: int, mission: Mission) -> int:
     last = mission.n - 1
     while sigma < last:
         wx, wy = mission.waypoints[sigma]
-        if np.hypot(px - wx, py - wy) > mission.acceptance_radius:
+        if np.hypot(px - wx, py - wy) > mission.switch_radius:
             break
         sigma += 1
     return sigma
@@ -238,7 +262,7 @@ def advance_batch(positions: np.ndarray, sigma: np.ndarray, mission: Mission) ->
             break
         targets = mission.waypoints[sigma]
         inside = np.hypot(positions[:, 0] - targets[:, 0],
-                          positions[:, 1] - targets[:, 1]) <= mission.acceptance_radius
+                          positions[:, 1] - targets[:, 1]) <= mission.switch_radius
         step = active & inside
         if not np.any(step):
             break
@@ -316,6 +340,7 @@ class WaypointSupervisor:
         self._closest = math.inf
         self._farthest = 0.0
         self._receding = False
+        self._entered = False     # within eps_i (ball margin > 0: not yet switched)
         self._recent: Deque[Tuple[float, Tuple[float, float]]] = deque()
 
     def tested_position(self, t: float, position: Sequence[float]) -> Tuple[float, float]:
@@ -350,6 +375,7 @@ class WaypointSupervisor:
 
     def _new_point(self) -> None:
         self._behind = False
+        self._entered = False
         self._closest = math.inf
         self._farthest = 0.0
         self._receding = False
@@ -376,10 +402,12 @@ class WaypointSupervisor:
         last = mission.n - 1
         while self.sigma < last:
             wx, wy = mission.waypoints[self.sigma]
-            if np.hypot(px - wx, py - wy) <= mission.acceptance_radius:
+            if np.hypot(px - wx, py - wy) <= mission.switch_radius:
                 self._step(t, EventKind.REACHED, float(np.hypot(px - wx, py - wy)))
                 continue
             distance = _distance(px, py, wx, wy)
+            if mission.ball_margin > 0.0 and not self._entered:
+                self._entered = bool(np.hypot(px - wx, py - wy) <= mission.acceptance_radius)
             if rule.capture_line:
                 sx, sy = (mission.waypoints[self.sigma - 1] if self.sigma > 0
                           else self._leg_start)
@@ -387,7 +415,9 @@ class WaypointSupervisor:
                 if lx != 0.0 or ly != 0.0:
                     past = (px - wx) * lx + (py - wy) * ly > 0.0
                     if past and self._behind:
-                        self._step(t, EventKind.MISSED, distance)
+                        # Within eps_i on this approach: passed its closest approach there.
+                        self._step(t, EventKind.REACHED if self._entered else EventKind.MISSED,
+                                   distance)
                         continue
                     self._behind = self._behind or not past
             if rule.slip_radius > 0.0:
@@ -474,9 +504,11 @@ class BatchProgress:
         self._farthest = np.zeros(self.count)
         self._receding = np.zeros(self.count, dtype=bool)
         self._any_receding = False
+        self._entered = np.zeros(self.count, dtype=bool)
+        self._full2 = (mission.acceptance_radius * (1.0 + 1e-6)) ** 2
         # Squared radius of the ball screen: hypot and the squared sum agree within a few ulp,
         # so a vehicle inside the ball always passes the screen.
-        self._screen2 = (mission.acceptance_radius * (1.0 + 1e-6)) ** 2
+        self._screen2 = (mission.switch_radius * (1.0 + 1e-6)) ** 2
         buffers = [np.empty(self.count) for _ in range(4)]
         self._dx, self._dy, self._a, self._b = buffers
         self._mask, self._mask_b = np.empty(self.count, bool), np.empty(self.count, bool)
@@ -580,10 +612,14 @@ class BatchProgress:
             self._mask &= pending
             inside = None
             if self._mask.any():
-                inside = pending & (np.hypot(dx, dy) <= mission.acceptance_radius)
+                inside = pending & (np.hypot(dx, dy) <= mission.switch_radius)
             rest = pending if inside is None else pending & ~inside
-            missed = None
+            missed = captured = None
             distance = None
+            if mission.ball_margin > 0.0:
+                near = rest & ~self._entered & (self._a <= self._full2)
+                if near.any():
+                    self._entered |= near & (np.hypot(dx, dy) <= mission.acceptance_radius)
             if rule.capture_line:
                 # past: beyond the line through p_i normal to the leg
                 past = self._b
@@ -596,6 +632,7 @@ class BatchProgress:
                 self._mask &= self._line
                 if self._mask.any():
                     missed = self._mask.copy()
+                    captured = missed
                 if not self._all_behind:
                     self._behind |= rest & self._line & ~past
                     self._all_behind = bool(np.all(self._behind | ~(self.active & self._line)))
@@ -618,11 +655,15 @@ class BatchProgress:
                 if inside is not None and inside[i]:
                     kind, value = EventKind.REACHED, float(np.hypot(dx[i], dy[i]))
                 else:
-                    kind, value = EventKind.MISSED, float(distance[i])
+                    # Within eps_i on this approach (ball margin): reached at its closest.
+                    kind = EventKind.REACHED if captured is not None and captured[i] \
+                        and self._entered[i] else EventKind.MISSED
+                    value = float(distance[i])
                 self.events[i].append(WaypointEvent(float(t), int(self.sigma[i]), kind, value))
                 self.switch_times[i].append(float(t))
             self.sigma += step
             self._behind[step] = False
+            self._entered[step] = False
             self._closest[step] = np.inf
             self._farthest[step] = 0.0
             self._receding[step] = False

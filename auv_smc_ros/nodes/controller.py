@@ -20,7 +20,13 @@ message, stamped with its stamp; ``tick`` answers every ``control_tick``
 navigation model is active) with the command for that instant, stamped with the tick's stamp,
 computed from the latest accepted odometry (held between samples; a zero wrench before the
 first). In lockstep (``wait_for_plan``) a tick is answered only once the odometry it names
-(``time_ref``) has arrived and the plan of the newest accepted odometry too.
+(``time_ref``) has arrived and the plan of the newest accepted odometry too. ``timer``: a stack
+without our simulator's ticks (real time, or a foreign simulator on ``/clock``): the controller
+runs its own timer at ``control_rate`` on the node clock (ROS time: it honours
+``use_sim_time``) and answers every period with the command for that instant, stamped with the
+node clock; with the estimator on, the estimate is predicted to that instant between odometry
+samples (each accepted sample corrects it), otherwise the latest odometry is held. Nothing is
+published before the first accepted odometry; ``wait_for_plan`` does not apply.
 
 Currents (issue 10): the laws use a current estimate ``(V_north, V_east)``: the observer of
 :mod:`auv_smc_ros.core.current_observer` on every answered odometry (``current.estimator:
@@ -65,6 +71,9 @@ from std_srvs.srv import SetBool
 #: Values of ``control_trigger``.
 TRIGGER_ODOM = 'odom'
 TRIGGER_TICK = 'tick'
+TRIGGER_TIMER = 'timer'
+#: Triggers under which the odometry only corrects the state (the commands come on a clock).
+CLOCKED_TRIGGERS = (TRIGGER_TICK, TRIGGER_TIMER)
 
 _DESCRIPTIONS = {
     'dp.k': 'slope k of the tanh surge reference, eq. (15) [1/m]',
@@ -102,6 +111,9 @@ _DESCRIPTIONS = {
     'estimator.yaw_rate_time': 'estimator: correction time constant of r [s]',
     'estimator.bias_time': 'estimator: time constant of the acceleration bias [s]; 0: none',
     'estimator.history': 'estimator: how far back estimates are kept for delayed odometry [s]',
+    'estimator.current_model': 'estimator: predict with the model of relative motion in the '
+                               'current the laws use (their estimate or input); false: still '
+                               'water',
     'fbar_form': 'beta-double-dot model: chain (corrected, PAPER_NOTES erratum 1) or paper',
     'current.estimator': 'current estimate when no input is fresh: observer (on the odometry '
                          'and the commands) or none (the paper laws)',
@@ -166,8 +178,12 @@ def controller_specs(defaults: ControllerConfig = ControllerConfig()) -> List[Pa
                   'slower odometry is reported (WARN) on /diagnostics with the measured rate; '
                   '0: not declared', 0.0, 1e6),
         ParamSpec('control_trigger', TRIGGER_ODOM, 'what a command answers: odom (every '
-                  'odometry message) or tick (every control_tick: the controller runs at the '
-                  'control rate between odometry samples)', read_only=True),
+                  'odometry message), tick (every control_tick: the controller runs at the '
+                  'control rate between odometry samples) or timer (its own timer at '
+                  'control_rate on the node clock, for a stack without control ticks)',
+                  read_only=True),
+        ParamSpec('control_rate', 100.0, 'control_trigger timer: commands per second on the '
+                  'node clock (use_sim_time honoured) [Hz]', 0.0, 10000.0, read_only=True),
         ParamSpec('current_input_timeout', 1.0, 'a current_input older than this [s, node '
                   'clock] is dropped (WARN) and the estimate used again', 0.0, 3600.0),
         ParamSpec('wrench_unstamped_topic', '', 'also publish every command as an unstamped '
@@ -201,9 +217,10 @@ class ControllerSettings:
         self.control_trigger = str(values['control_trigger'])
         self.wrench_unstamped_topic = str(values['wrench_unstamped_topic'])
         self.frames = frames_from_values(values)
-        if self.control_trigger not in (TRIGGER_ODOM, TRIGGER_TICK):
-            raise ValueError(f'control_trigger must be "{TRIGGER_ODOM}" or "{TRIGGER_TICK}", '
-                             f'got {self.control_trigger!r}')
+        if self.control_trigger not in (TRIGGER_ODOM,) + CLOCKED_TRIGGERS:
+            raise ValueError(f'control_trigger must be "{TRIGGER_ODOM}", "{TRIGGER_TICK}" or '
+                             f'"{TRIGGER_TIMER}", got {self.control_trigger!r}')
+        self.control_rate = _positive(values, 'control_rate')
         self.current_input_timeout = _positive(values, 'current_input_timeout')
         self.frame_id = self.frames.world
 
@@ -282,6 +299,9 @@ class ControllerNode(Node):
         self.ticks = 0
         if self.settings.control_trigger == TRIGGER_TICK:
             self.boundary.subscription(TimeReference, 'control_tick', self.on_tick, qos.STREAM)
+        if self.settings.control_trigger == TRIGGER_TIMER:
+            # The node clock: ROS time, so /clock drives it under use_sim_time.
+            self.create_timer(1.0 / self.settings.control_rate, self.on_control_timer)
         self.create_timer(0.1, self.check_timeout)
         self._jump_handle = on_clock_jump_back(self, self.on_clock_jump_back)
         self.get_logger().info('controller ready: odom + plan -> wrench_cmd')
@@ -398,7 +418,7 @@ class ControllerNode(Node):
             return
         msg = converted
         stamp_ns, rejection = check_odometry(self, self.gate, msg, self.settings.max_stamp_jump)
-        tick_mode = self.settings.control_trigger == TRIGGER_TICK
+        tick_mode = self.settings.control_trigger in CLOCKED_TRIGGERS
         if tick_mode:
             self.last_received_odom_ns = stamp_ns if self.last_received_odom_ns is None \
                 else max(self.last_received_odom_ns, stamp_ns)
@@ -448,7 +468,7 @@ class ControllerNode(Node):
     def _count_rejection(self, rejection) -> None:
         self.rejected_odometry += 1
         self.last_rejection = str(rejection)
-        held = 'state' if self.settings.control_trigger == TRIGGER_TICK else 'command'
+        held = 'state' if self.settings.control_trigger in CLOCKED_TRIGGERS else 'command'
         self._log.warning(f'odom:{rejection.field}',
                           f'odometry rejected: {rejection}; holding the previous {held}')
 
@@ -472,6 +492,18 @@ class ControllerNode(Node):
         self.pending_tick = None
         self.ticks += 1
         self.answer(None, tick.header.stamp)
+
+    def on_control_timer(self) -> None:
+        """
+        Answer the control instant ``now`` of the node clock (``control_trigger: timer``).
+
+        Nothing before the first accepted odometry; then the command for now, from the
+        estimate predicted to now (or the latest odometry held), stamped now.
+        """
+        if self.last_accepted_odom_ns is None:
+            return
+        self.ticks += 1
+        self.answer(None, self.get_clock().now().to_msg())
 
     def answer(self, msg: Optional[Odometry], stamp=None) -> None:
         """
@@ -553,7 +585,8 @@ class ControllerNode(Node):
         estimator = self.estimator
         if estimator.config != config.estimator or estimator.vehicle != config.vehicle:
             estimator = self.estimator = StateEstimator(config.estimator, config.vehicle)
-        estimator.predict(stamp_ns, np.array(self.last_tau, dtype=float))
+        # The model in the current the laws used with that command (None: still water).
+        estimator.predict(stamp_ns, np.array(self.last_tau, dtype=float), self.current_used)
         samples = [(stamp_ns, measured)] if measured is not None else self.queued_odometry
         for sample_ns, z in samples:
             estimator.correct(sample_ns, z)

@@ -133,7 +133,8 @@ class Nav2Actions:
         points = np.array([[p.pose.position.x, p.pose.position.y] for p in poses],
                           dtype=float).reshape(-1, 2)
         return plan_goal(points, settings.acceptance_radius, settings.final_radius,
-                         goal_index=goal_index, number_of_loops=loops, rule=settings.rule)
+                         goal_index=goal_index, number_of_loops=loops, rule=settings.rule,
+                         ball_window=settings.ball_window, ball_margin=settings.ball_margin)
 
     def _check(self, action: str, goal) -> GoalResponse:
         try:

@@ -71,10 +71,15 @@ class SupervisorSettings:
         if not math.isfinite(self.ball_window) or self.ball_window < 0:
             raise ValueError(f'ball_window must be a finite number >= 0, got '
                              f'{values["ball_window"]!r}')
+        self.ball_margin = float(values['ball_margin'])
+        if not math.isfinite(self.ball_margin) or not \
+                0.0 <= self.ball_margin < self.acceptance_radius:
+            raise ValueError(f'ball_margin must be a finite number in [0, acceptance_radius '
+                             f'{self.acceptance_radius:g}), got {values["ball_margin"]!r}')
         self.waypoints = np.array(flat, dtype=float).reshape(-1, 2)
         if self.waypoints.size:
             Mission(self.waypoints, self.acceptance_radius, self.final_radius, self.rule,
-                    self.ball_window)
+                    self.ball_window, self.ball_margin)
         self.max_stamp_jump = float(values['max_stamp_jump'])
         if not math.isfinite(self.max_stamp_jump) or self.max_stamp_jump <= 0:
             raise ValueError(f'max_stamp_jump must be a finite number > 0, got '
@@ -117,6 +122,10 @@ SPECS = [
     ParamSpec('final_radius', 0.5, 'eps_n of the final way-point [m]', 0.0, 1e6),
     ParamSpec('ball_window', 0.0, 'the ball test reads the mean position of the odometry of the '
               'last ball_window seconds [s]; 0: the latest sample (the paper)', 0.0, 3600.0),
+    ParamSpec('ball_margin', 0.0, 'switch from an intermediate way-point within '
+              'acceptance_radius - ball_margin [m] (the declared navigation accuracy: the true '
+              'position inside eps_i when sigma advances); 0: within eps_i (the paper)',
+              0.0, 1e6),
     ParamSpec('capture_line', True, 'give up an intermediate way-point once the vehicle has '
               'crossed the line through it normal to the leg (missed way-point)'),
     ParamSpec('slip_radius', 0.0, 'give up an intermediate way-point once the vehicle has '
@@ -250,7 +259,7 @@ class SupervisorNode(Node):
         try:
             collapsed, dropped = collapse_duplicates(points)
             mission = Mission(collapsed, settings.acceptance_radius, settings.final_radius,
-                              settings.rule, settings.ball_window)
+                              settings.rule, settings.ball_window, settings.ball_margin)
         except ValueError as err:
             self.refused_goals += 1
             kept = 'no mission' if self.supervisor is None else \
