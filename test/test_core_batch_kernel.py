@@ -24,6 +24,7 @@ import sys
 from auv_smc_ros.core import batch as batch_module
 from auv_smc_ros.core import batch_kernel, compiled, smc
 from auv_smc_ros.core.batch import compiled_unsupported, simulate_scenario_seeds
+from auv_smc_ros.core.currents import GaussMarkov, StackedCurrents
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.metrics import trajectory_metrics
 from auv_smc_ros.core.scenario import load_scenario
@@ -202,6 +203,16 @@ def test_features_it_does_not_compile_fall_back_to_numpy(monkeypatch):
     observer = _scenario(duration=3.0, compensation={'estimator': 'observer'})
     assert compiled_unsupported(observer.mission, observer.controller) == \
         'the current observer'
+    varying = _scenario(duration=3.0, current=(0.2, 30.0), current_model='physical',
+                        current_variation=GaussMarkov())
+    assert compiled_unsupported(varying.mission, varying.controller,
+                                currents=StackedCurrents([varying.plant().current])) == \
+        'a time-varying (Gauss-Markov) current'
+    remus = _scenario(duration=3.0, actuators='remus')
+    assert compiled_unsupported(remus.mission, remus.controller,
+                                actuators=remus.remus) == 'the REMUS actuators'
+    assert compiled_unsupported(scenario.mission, _scenario().controller, record=True) == \
+        'recorded samples'
     calls = []
     monkeypatch.setattr(batch_module, 'simulate_compiled', lambda *a, **k: calls.append(a))
     monkeypatch.setattr(batch_module, 'compiled_available', lambda: True)
@@ -224,6 +235,7 @@ sys.modules['numba'] = None          # import numba raises ImportError
 from auv_smc_ros.analysis.campaign import CampaignConfig, CampaignError
 from auv_smc_ros.core import compiled
 from auv_smc_ros.core.batch import simulate_scenario_seeds
+from auv_smc_ros.core.currents import GaussMarkov, StackedCurrents
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.metrics import trajectory_metrics
 from auv_smc_ros.core.scenario import load_scenario
