@@ -192,6 +192,18 @@ def test_results_do_not_depend_on_threads_or_chunking():
     assert whole == parts
 
 
+@needs_numba
+def test_threads_of_one_process_may_run_the_kernel_at_once():
+    # A Dask worker with several threads runs chunks side by side (compiled.launch).
+    from concurrent.futures import ThreadPoolExecutor
+    scenario = _scenario(duration=3.0)
+    alone = simulate_scenario_seeds(scenario, range(3), kernel='compiled', threads=1).metrics
+    with ThreadPoolExecutor(3) as pool:
+        runs = list(pool.map(lambda _: simulate_scenario_seeds(
+            scenario, range(3), kernel='compiled', threads=1).metrics, range(3)))
+    assert all(run == alone for run in runs)
+
+
 def test_features_it_does_not_compile_fall_back_to_numpy(monkeypatch):
     scenario = _scenario(duration=3.0, navigation='medium')
     plant = scenario.plant()

@@ -33,7 +33,7 @@ sliding mode in its boundary layer amplifies a last-bit difference).
 import math
 from typing import List, Optional, Tuple
 
-from auv_smc_ros.core.compiled import compiled_namespace, set_threads
+from auv_smc_ros.core.compiled import compiled_namespace, launch, set_threads
 from auv_smc_ros.core.currents import ConstantCurrent, StackedCurrents
 from auv_smc_ros.core.disturbances import OceanCurrent, Pulse, Sinusoidal, Sum
 from auv_smc_ros.core.scalar_laws import clip, dp_law, hypot, waypoint_law
@@ -335,15 +335,19 @@ def simulate_compiled(mission, law: tuple, true_vehicle, initial: np.ndarray, pa
     law_current = np.zeros((count, 2)) if law_current is None else law_current
     if not interpreted:
         set_threads(threads)
-    run(vehicles, np.ascontiguousarray(initial, dtype=float), law,
-        np.ascontiguousarray(mission.waypoints, dtype=float), float(mission.acceptance_radius),
-        float(mission.final_radius), float(ball), float(hold_radius), float(hold_from),
-        float(bounds[0]), float(bounds[1]), int(steps), float(control_period), int(substeps),
-        parts, np.ascontiguousarray(plant_current[0], dtype=float), bool(plant_current[1]),
-        np.ascontiguousarray(law_current, dtype=float), has_law_current,
-        bool(rule.capture_line), float(rule.slip_radius), float(rule.recede_margin),
-        int(rule.max_failed_approaches), state, scalars, switch_times, missed, worst, sum2,
-        samples)
+    args = (vehicles, np.ascontiguousarray(initial, dtype=float), law,
+            np.ascontiguousarray(mission.waypoints, dtype=float), float(mission.acceptance_radius),
+            float(mission.final_radius), float(ball), float(hold_radius), float(hold_from),
+            float(bounds[0]), float(bounds[1]), int(steps), float(control_period), int(substeps),
+            parts, np.ascontiguousarray(plant_current[0], dtype=float), bool(plant_current[1]),
+            np.ascontiguousarray(law_current, dtype=float), has_law_current,
+            bool(rule.capture_line), float(rule.slip_radius), float(rule.recede_margin),
+            int(rule.max_failed_approaches), state, scalars, switch_times, missed, worst, sum2,
+            samples)
+    if interpreted:
+        run(*args)
+    else:
+        launch(run, *args)
     final = mission.waypoints[-1]
     distance = np.hypot(state[:, 0] - final[0], state[:, 1] - final[1])
     speed = np.hypot(state[:, 3], state[:, 4])

@@ -35,6 +35,7 @@ import os
 from pathlib import Path
 import sys
 import tempfile
+import threading
 import types
 from typing import Optional
 
@@ -70,6 +71,8 @@ class Kernel(enum.Enum):
 
 
 _state = {}
+_lock = threading.Lock()
+_launch_lock = threading.Lock()
 
 
 def _writable(path: Path) -> bool:
@@ -174,13 +177,38 @@ def compiled_namespace(module_name: str) -> dict:
         raise ConfigError('kernel compiled needs numba (pip install numba, or the package '
                           'extra auv_smc_ros[compiled]); kernel auto or numpy runs without it')
     spaces = _state.setdefault('spaces', {})
+    with _lock:
+        if module_name not in spaces:
+            _compile_sources(module_name, spaces)
+    return spaces[module_name]
+
+
+def _compile_sources(module_name: str, spaces: dict) -> None:
     if module_name not in spaces:
         registry = _state.setdefault('registry', {})
         for name in SOURCES[:SOURCES.index(module_name) + 1]:
             if name not in spaces:
                 spaces[name] = _compile(sys.modules.get(name) or importlib.import_module(name),
                                         registry)
-    return spaces[module_name]
+
+
+def launch(kernel, *args) -> None:
+    """
+    Call a compiled parallel ``kernel``; serialised when numba's threading layer is workqueue.
+
+    numba's workqueue layer (the one left when neither TBB nor OpenMP loads) must not be
+    entered by two threads at once (a Dask worker with several threads runs tasks in
+    parallel); OpenMP and TBB may. The first call, before the layer is known, is serialised too.
+    """
+    numba = numba_module()
+    layer = _state.get('layer')
+    if layer is None or layer == 'workqueue':
+        with _launch_lock:
+            kernel(*args)
+            if layer is None:
+                _state['layer'] = numba.threading_layer()
+        return
+    kernel(*args)
 
 
 def set_threads(count: Optional[int]) -> None:
