@@ -19,7 +19,8 @@ absolute value. The items (``--only`` names):
     closed-loop steps per second of :func:`~auv_smc_ros.core.simulate.simulate` for one vehicle
     (paper_waypoints, 1 ms RK4). Reference: the plant alone (RK4 with a constant command).
 ``batch``
-    vehicle-steps per second of :func:`~auv_smc_ros.core.batch.simulate_batch` at N = 1, 100,
+    vehicle-steps per second of :func:`~auv_smc_ros.core.batch.simulate_batch`'s numpy
+    formulation (``kernel='numpy'``, the fallback; ``scale`` times the compiled one) at N = 1, 100,
     1000 and 10000 (paper_waypoints, +-20 % uncertainty, case 1 current), each in a subprocess
     of its own, with the peak memory of the run (``ru_maxrss`` growth during the run).
     Reference: the single-vehicle loop of ``offline``. Target: >= 3 million at N = 1000. Then a

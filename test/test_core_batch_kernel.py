@@ -184,6 +184,20 @@ def test_compiled_kernel_agrees_with_the_single_vehicle_loop():
 
 
 @needs_numba
+def test_compiled_batch_reproduces_the_paper():
+    # The paper's runs (nominal plant, still water) on the compiled path: docs/design.md's
+    # figures (first switch 4.209 s, DP engaged 57.82 s, final ball 69.41 s; DP ball 29.73 s).
+    waypoints = simulate_scenario_seeds(load_scenario('paper_waypoints'), [0],
+                                        kernel='compiled').metrics[0]
+    dp = simulate_scenario_seeds(load_scenario('paper_dp'), [0], kernel='compiled').metrics[0]
+    assert round(waypoints['switch_times'][0], 3) == 4.209
+    assert round(waypoints['dp_engaged_time'], 2) == 57.82
+    assert round(waypoints['time_to_ball'], 2) == 69.41
+    assert round(dp['time_to_ball'], 2) == 29.73
+    assert waypoints['reached'] and dp['reached']
+
+
+@needs_numba
 def test_results_do_not_depend_on_threads_or_chunking():
     scenario = _scenario(duration=6.0)
     whole = simulate_scenario_seeds(scenario, range(6), kernel='compiled', threads=2).metrics
