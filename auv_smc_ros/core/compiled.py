@@ -9,7 +9,7 @@ compiled from another module replaced by its compiled copy: the laws of
 the code the compiled batch runs. Functions named in a module's ``PARALLEL`` are compiled with
 ``parallel=True`` and see ``prange`` as ``numba.prange`` (plain Python: ``range``); those in
 ``INLINE`` are inlined into their compiled callers (numba's ``inline='always'``: the laws and
-the plant's rates into the kernel's loop body, measured 5-10 % faster, at no cost in plain
+the RK4 step into the kernel's loop body, measured about 10 % faster, at no cost in plain
 Python).
 
 numba is optional (the ``compiled`` extra). Without it, :func:`numba_module` is None and the

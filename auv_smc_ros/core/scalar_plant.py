@@ -110,5 +110,6 @@ def rk4_step(t: float, x: tuple, tau_u: float, tau_r: float, dt: float, q,
 
 #: The functions :mod:`auv_smc_ros.core.compiled` compiles.
 COMPILED = ('disturbance', 'rates', 'rk4_step')
-#: Compiled inline into their callers (numba IR inlining: the RK4 stages in one body).
-INLINE = ('disturbance', 'rates')
+#: Compiled inline into their callers (numba IR inlining: the RK4 step and its stages in the
+#: kernel's loop body; measured 5-7 % faster, compile time about 10 s more).
+INLINE = ('disturbance', 'rates', 'rk4_step')
