@@ -38,6 +38,8 @@
   <exec_depend>python3-dask</exec_depend>
   <exec_depend>python3-distributed</exec_depend>
   <exec_depend>python3-pyarrow</exec_depend>
+  <!-- the compiled batch kernel (optional at run time: the numpy batch without it) -->
+  <exec_depend>python3-numba</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

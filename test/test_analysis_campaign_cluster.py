@@ -311,6 +311,7 @@ def test_run_table_round_trips_and_checks_its_columns():
                 'duration': 6.0, 'samples': 7, 'switch_times': [1.0, 2.5],
                 'missed_waypoints': [], 'goal_failed': False, 'goal_failed_time': None,
                 'cross_track_max': [0.25, None], 'held': True, 'hold_fraction': 1.0,
+                'visited': True, 'reached_held': True,
                 'tv_ratio_u': 2.0, 'tv_ratio_r': 3.0, 'energy_ratio': 1.5, 'peak_ratio_u': 1.0,
                 'peak_ratio_r': 1.25},
                {'reached': False, 'time_to_ball': None, 'dp_engaged_time': 2.0,
@@ -319,6 +320,7 @@ def test_run_table_round_trips_and_checks_its_columns():
                 'duration': 6.0, 'samples': 7, 'switch_times': [],
                 'missed_waypoints': [1, 3], 'goal_failed': True, 'goal_failed_time': 4.5,
                 'cross_track_max': [], 'held': False, 'hold_fraction': 0.25,
+                'visited': False, 'reached_held': False,
                 'tv_ratio_u': None, 'tv_ratio_r': None, 'energy_ratio': None,
                 'peak_ratio_u': None, 'peak_ratio_r': None}]
     table = table_from_metrics([3, 4], metrics)
