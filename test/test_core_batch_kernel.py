@@ -239,6 +239,9 @@ def test_features_it_does_not_compile_fall_back_to_numpy(monkeypatch):
                                 actuators=remus.remus) == 'the REMUS actuators'
     assert compiled_unsupported(scenario.mission, _scenario().controller, record=True) == \
         'recorded samples'
+    margin = replace(scenario.mission, ball_margin=0.2)
+    assert compiled_unsupported(margin, _scenario().controller) == \
+        "the supervisor's ball margin"
     calls = []
     monkeypatch.setattr(batch_module, 'simulate_compiled', lambda *a, **k: calls.append(a))
     monkeypatch.setattr(batch_module, 'compiled_available', lambda: True)

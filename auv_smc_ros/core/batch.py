@@ -592,6 +592,7 @@ def compiled_unsupported(mission: Mission, controller: ControllerConfig, disturb
         (controller.controller_type is not ControllerType.SMC, 'the ILOS baseline'),
         (uses_odometry(navigation, controller, mission),
          'the navigation model, the estimator or the windowed ball test'),
+        (mission.ball_margin > 0.0, "the supervisor's ball margin"),
         (mission.ball_margin > 0, 'the ball margin'),
         (CurrentTracker(controller).enabled and not current_input, 'the current observer'),
         (actuators is not None, 'the REMUS actuators'),
