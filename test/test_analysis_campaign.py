@@ -274,3 +274,20 @@ def test_controllers_multiply_the_cells():
         ControllerType.SMC, ControllerType.ILOS]
     with pytest.raises(CampaignError, match='controllers must be among'):
         CampaignConfig(scenarios=(load_scenario('ros_dp'),), controllers=('pid',))
+
+
+def test_the_flat_cross_track_summary_is_the_per_run_one():
+    from auv_smc_ros.analysis.current_sweep import cross_track_summary, cross_track_summary_flat
+    rng = np.random.default_rng(5)
+    rows = [rng.uniform(0, 2, size=n) for n in rng.integers(0, 6, size=200)]
+    for row in rows[::7]:
+        if row.size:
+            row[0] = np.nan                      # a leg not flown
+    rows[3] = np.array([np.nan, np.inf])         # a run with no finite leg
+    counts = np.array([r.size for r in rows])
+    flat = cross_track_summary_flat(np.concatenate(rows), counts)
+    assert flat == cross_track_summary(rows) and flat['cross_track_per_leg']
+    worst = max(float(np.max(r[np.isfinite(r)])) for r in rows if np.isfinite(r).any())
+    assert flat['cross_track']['worst'] == worst
+    assert cross_track_summary_flat(np.array([]), np.zeros(4, dtype=int)) == {}
+    assert cross_track_summary([]) == {}

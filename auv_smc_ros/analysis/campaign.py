@@ -48,7 +48,7 @@ import time
 from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 from auv_smc_ros.analysis.campaign_store import ChunkKey, DirectoryStore, MemoryStore
-from auv_smc_ros.analysis.current_sweep import (cross_track_summary, cross_track_table,
+from auv_smc_ros.analysis.current_sweep import (cross_track_summary_flat, cross_track_table,
                                                 CurrentCell, MAX_HISTOGRAMS, polar_figure)
 from auv_smc_ros.analysis.executors import (dask_available, DaskRunner, PoolRunner,
                                             SerialRunner)
@@ -385,7 +385,17 @@ class CaseResult:
 
     def table(self) -> RunTable:
         """Return the cell's runs in seed order (read from the store)."""
-        return concat_tables(self._store.get(key) for key in self._chunks)
+        return concat_tables(self.chunk_tables())
+
+    def chunk_tables(self):
+        """Yield the cell's runs chunk by chunk, in seed order (one chunk in memory)."""
+        for key in self._chunks:
+            yield self._store.get(key)
+
+    def column(self, name: str) -> np.ndarray:
+        """Return one per-run column of the cell (the chunks read one at a time)."""
+        parts = [np.asarray(table[name]) for table in self.chunk_tables()]
+        return np.concatenate(parts) if parts else np.array([])
 
     @property
     def metrics(self) -> List[dict]:
@@ -448,13 +458,14 @@ def summarize_table(table: RunTable) -> dict:
     :func:`summarize` of a :class:`~auv_smc_ros.analysis.run_table.RunTable` (same numbers).
 
     Plus the cross-track figures of :func:`~auv_smc_ros.analysis.current_sweep.
-    cross_track_summary` when the runs have legs.
+    cross_track_summary_flat` when the runs have legs.
     """
     values = {name: np.array(table[name], dtype=float) for name in SUMMARY_METRICS}
     values['time_to_ball'] = np.where(np.isnan(values['time_to_ball']), math.inf,
                                       values['time_to_ball'])
     summary = _summary_of(np.asarray(table['reached']), values)
-    summary.update(cross_track_summary(table.lists('cross_track_max') if len(table) else []))
+    summary.update(cross_track_summary_flat(table['cross_track_max'],
+                                            table['cross_track_max_counts']))
     summary.update(navigation_summary(table))
     return summary
 
@@ -808,11 +819,10 @@ def navigation_table(cases: Sequence[CaseResult]) -> List[str]:
 def histogram_figure(case: CaseResult, table: Optional[RunTable] = None):
     """Histograms of time to ball, final distance, chattering and energy of one case."""
     from matplotlib.figure import Figure
-    table = case.table() if table is None else table
     fig = Figure(figsize=(12, 7), layout='constrained')
     axes = fig.subplots(2, 3).ravel()
     for ax, (name, unit) in zip(axes, SUMMARY_METRICS.items()):
-        values = np.array(table[name], dtype=float)
+        values = np.array(case.column(name) if table is None else table[name], dtype=float)
         finite = values[np.isfinite(values)]
         bins = min(40, max(5, finite.size // 10)) if finite.size else 1
         if finite.size and not np.isfinite(np.ptp(finite) / bins):
@@ -866,8 +876,8 @@ def write_report(result: CampaignResult, out_dir) -> List[Path]:
     sweep, ``polar_MISSION.png`` (:func:`~auv_smc_ros.analysis.current_sweep.polar_figure`).
 
     ``runs.parquet`` (the per-run columns of :mod:`~auv_smc_ros.analysis.run_table`, one row
-    group per cell, with the cell's label columns) needs pyarrow and is left out without it.
-    One cell's runs are in memory at a time.
+    group per chunk, with the cell's label columns) needs pyarrow and is left out without it.
+    One chunk's runs are in memory at a time (the histograms read one column of a cell).
 
     Parameters
     ----------
@@ -896,16 +906,17 @@ def write_report(result: CampaignResult, out_dir) -> List[Path]:
         with open(files[2], 'w', encoding='utf-8') as csv:
             csv.write(','.join(labels) + ',' + CSV_HEADER + '\n')
             for case in result.cases:
-                table = case.table()
+                # Chunk by chunk: one chunk's runs in memory (a row group each in Parquet).
                 prefix = ''.join(f'{v},' for v in case.labels.values())
-                for row in csv_rows(table, prefix):
-                    csv.write(row + '\n')
-                if parquet is not None:
-                    parquet.write(table, case.labels)
+                for table in case.chunk_tables():
+                    for row in csv_rows(table, prefix):
+                        csv.write(row + '\n')
+                    if parquet is not None:
+                        parquet.write(table, case.labels)
                 if len(result.cases) <= MAX_HISTOGRAMS:
                     name = '_'.join(str(v) for v in case.labels.values())
                     path = out / f'hist_{name}.png'
-                    histogram_figure(case, table).savefig(path, dpi=90, format='png')
+                    histogram_figure(case).savefig(path, dpi=90, format='png')
                     files.append(path)
         if parquet is not None:
             parquet.close()

@@ -125,15 +125,32 @@ def cross_track_summary(legs: Sequence[np.ndarray]) -> dict:
     [m] and ``cross_track_per_leg``, the median over the runs of each leg's largest error [m]
     (None where no run flew the leg); empty when no run has a leg.
     """
-    rows = [np.asarray(r, dtype=float) for r in legs]
-    if not rows or not any(r.size for r in rows):
+    rows = [np.asarray(r, dtype=float).reshape(-1) for r in legs]
+    counts = np.array([r.size for r in rows], dtype=np.int64)
+    values = np.concatenate(rows) if rows else np.array([])
+    return cross_track_summary_flat(values, counts)
+
+
+def cross_track_summary_flat(values: np.ndarray, counts: np.ndarray) -> dict:
+    """
+    :func:`cross_track_summary` of the runs' legs kept flat (a run table's list column).
+
+    ``values`` holds every run's legs one run after the other, ``counts`` how many each run
+    has; no per-run array is made (a cell of 10^5 runs is summarised in a few arrays).
+    """
+    values = np.asarray(values, dtype=float)
+    counts = np.asarray(counts, dtype=np.int64)
+    if not counts.size or not counts.any():
         return {}
-    width = max(r.size for r in rows)
-    table = np.full((len(rows), width), np.nan)
-    for i, r in enumerate(rows):
-        table[i, :r.size] = r
+    width = int(counts.max())
+    table = np.full((counts.size, width), np.nan)
+    starts = np.cumsum(counts) - counts
+    run_of = np.repeat(np.arange(counts.size), counts)
+    table[run_of, np.arange(values.size) - np.repeat(starts, counts)] = values
     finite = np.isfinite(table)
-    worst = np.array([table[i][finite[i]].max() for i in range(len(rows)) if finite[i].any()])
+    masked = np.where(finite, table, -np.inf)
+    flown = finite.any(axis=1)
+    worst = masked.max(axis=1)[flown]
     per_leg = [float(np.median(table[finite[:, j], j])) if finite[:, j].any() else None
                for j in range(width)]
     return {'cross_track': {'median': float(np.median(worst)) if worst.size else None,
@@ -212,6 +229,6 @@ def polar_figure(cases: Sequence, mission: str, runs: int, uncertainty: float):
     return fig
 
 
-__all__ = ['cross_track_summary', 'cross_track_table', 'CURRENT_LABELS', 'current_cells',
-           'CurrentCell', 'MAX_HISTOGRAMS', 'parse_speed_range', 'polar_figure', 'SweepError',
-           'sweep_cells']
+__all__ = ['cross_track_summary', 'cross_track_summary_flat', 'cross_track_table',
+           'CURRENT_LABELS', 'current_cells', 'CurrentCell', 'MAX_HISTOGRAMS', 'parse_speed_range',
+           'polar_figure', 'SweepError', 'sweep_cells']
