@@ -6,7 +6,7 @@ import time
 
 from auv_smc_ros.analysis.plots import plot_run
 from auv_smc_ros.analysis.rundata import load_run
-from auv_smc_ros.commands.mission import mission_summary, run_mission
+from auv_smc_ros.commands import mission
 from auv_smc_ros.commands.options import format_summary, write_json
 from auv_smc_ros.core.scenario import load_scenario
 
@@ -28,12 +28,14 @@ def main(args: argparse.Namespace) -> int:
     out = Path(args.out)
     scenario = load_scenario(args.scenario)
     bag = out / 'paper_waypoints.mcap'
-    mission_args = argparse.Namespace(mode='lockstep', namespace='', executor='events',
-                                      full_duration=False, overwrite=True, private_clock=False,
-                                      real_time_factor=1.0)
-    result = run_mission(scenario, mission_args, bag)
+    # The mission command's own options and defaults (lockstep, EventsExecutor, no launch
+    # file), so that a new mission option cannot leave the demo behind.
+    parser = argparse.ArgumentParser(prog=NAME)
+    mission.add_arguments(parser)
+    mission_args = parser.parse_args(['--scenario', args.scenario, '--overwrite'])
+    result = mission.run_mission(scenario, mission_args, bag)
     print(format_summary(f'{scenario.name} (ROS nodes, lockstep)', result.metrics))
-    print(mission_summary(result))
+    print(mission.mission_summary(result))
     write_json(out / 'paper_waypoints.json', result.metrics)
     plots = plot_run(load_run(bag, final_radius=scenario.mission.final_radius,
                               acceptance_radius=scenario.mission.acceptance_radius), out)
