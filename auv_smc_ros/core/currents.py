@@ -98,6 +98,22 @@ def earth_components(speed: float, direction_deg: float) -> Tuple[float, float]:
     return speed * math.cos(angle), speed * math.sin(angle)
 
 
+def declared_current(values, where: str = 'declared_current') -> Optional[Tuple[float, float]]:
+    """
+    Return a node's ``declared_current`` parameter as ``(V_north, V_east)`` [m/s], or None.
+
+    ``values`` is ``[]`` (still water) or ``[speed, direction_deg]`` (flowing towards, from
+    north); anything else raises ConfigError naming the parameter and the value.
+    """
+    current = [float(v) for v in values]
+    if current and len(current) != 2:
+        raise ConfigError(f'{where} must be [] or [speed, direction_deg], got {current!r}')
+    if not current:
+        return None
+    speed = check_speed(current[0], f'{where} speed')
+    return earth_components(speed, current[1])
+
+
 def polar(v_north: float, v_east: float) -> Tuple[float, float]:
     """Return ``(speed [m/s], direction it flows towards [deg, in [0, 360)])``."""
     return math.hypot(v_north, v_east), math.degrees(math.atan2(v_east, v_north)) % 360.0
@@ -515,5 +531,6 @@ def body_current(current_velocity, cos_psi: ArrayLike, sin_psi: ArrayLike):
 
 __all__ = ['body_current', 'check_direction', 'check_earth_vector', 'check_speed',
            'ConstantCurrent', 'current_from_parameters', 'current_parameters', 'CurrentModel',
-           'CurrentSpec', 'earth_components', 'GaussMarkov', 'GaussMarkovCurrent', 'KNOT_BLOCK',
-           'make_current', 'MAX_CURRENT_SPEED', 'polar', 'StackedCurrents']
+           'CurrentSpec', 'declared_current', 'earth_components', 'GaussMarkov',
+           'GaussMarkovCurrent', 'KNOT_BLOCK', 'make_current', 'MAX_CURRENT_SPEED', 'polar',
+           'StackedCurrents']

@@ -27,7 +27,7 @@ import math
 from typing import Any, Dict, List, Optional, Tuple
 
 from auv_smc_ros.core.actuators import allocate_for_state
-from auv_smc_ros.core.currents import check_speed
+from auv_smc_ros.core.currents import declared_current
 from auv_smc_ros.core.validation import OdometryGate
 from auv_smc_ros.nodes import diagnostics, qos
 from auv_smc_ros.nodes.actuator_io import (actuator_message, actuator_specs,
@@ -56,15 +56,7 @@ class AllocatorSettings:
         self.odom_timeout = _positive(values, 'odom_timeout')
         self.diagnostics_period = _positive(values, 'diagnostics_period')
         self.max_stamp_jump = _positive(values, 'max_stamp_jump')
-        current = [float(v) for v in values['declared_current']]
-        if current and len(current) != 2:
-            raise ValueError(f'declared_current must be [] or [speed, direction_deg], got '
-                             f'{current!r}')
-        self.declared_current = None
-        if current:
-            speed = check_speed(current[0], 'declared_current speed')
-            angle = math.radians(current[1])
-            self.declared_current = (speed * math.cos(angle), speed * math.sin(angle))
+        self.declared_current = declared_current(values['declared_current'])
         self.names = (str(values['propeller_joint']), str(values['rudder_joint']))
         if not all(self.names) or self.names[0] == self.names[1]:
             raise ValueError(f'propeller_joint and rudder_joint must be two different '

@@ -23,7 +23,7 @@ the mission at that way-point instead of p_1.
 import math
 from typing import Any, Dict, Optional
 
-from auv_smc_ros.core.currents import check_speed
+from auv_smc_ros.core.currents import declared_current
 from auv_smc_ros.core.feasibility import (apply_policy, check_mission, Envelope,
                                           InfeasibleMissionError, InfeasiblePolicy)
 from auv_smc_ros.core.runlog import IDLE, sigma_of_plan
@@ -103,15 +103,7 @@ class SupervisorSettings:
             math.inf if max_speed == 0.0 else max_speed, 'envelope parameters',
             float(values['envelope.advance']), float(values['envelope.transfer']),
             float(values['envelope.final_advance']), float(values['envelope.final_transfer']))
-        current = [float(v) for v in values['declared_current']]
-        if current and len(current) != 2:
-            raise ValueError(f'declared_current must be [] or [speed, direction_deg], got '
-                             f'{current!r}')
-        self.declared_current = None
-        if current:
-            speed = check_speed(current[0], 'declared_current speed')
-            angle = math.radians(current[1])
-            self.declared_current = (speed * math.cos(angle), speed * math.sin(angle))
+        self.declared_current = declared_current(values['declared_current'])
 
 
 SPECS = [
