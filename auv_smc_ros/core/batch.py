@@ -409,7 +409,7 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
     applied_current = None    # the current the laws used with prev_tau (the estimator's model)
     # The true position in each intermediate ball while it was current (metrics.balls_entered),
     # tracked where the supervisor does not test the true state itself.
-    entry = _BallEntry(mission, count) if nav is not None or mission.ball_margin > 0 else None
+    entry = _BallEntry(mission, count) if nav is not None or mission.tracks_entry else None
     for k in range(rows):
         t = k * control_period
         if nav is None:
@@ -451,7 +451,7 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
                 # command is zeroed); the current observer the odometry samples.
                 has_sample = estimator.has_sample.copy()
                 z = np.asfortranarray(np.where(has_sample[:, None], estimator.state, held))
-        targets = progress.targets
+        targets = progress.aim   # the way-points, or fly-over aim points
         all_final, none_final, any_failed = laws
         # The observer takes each new measurement once, with the command applied since the
         # previous control instant (prev_tau: zero-order hold), as the single run does.
@@ -593,7 +593,7 @@ def compiled_unsupported(mission: Mission, controller: ControllerConfig, disturb
         (uses_odometry(navigation, controller, mission),
          'the navigation model, the estimator or the windowed ball test'),
         (mission.ball_margin > 0.0, "the supervisor's ball margin"),
-        (mission.ball_margin > 0, 'the ball margin'),
+        (mission.fly_over, 'fly-over way-points'),
         (CurrentTracker(controller).enabled and not current_input, 'the current observer'),
         (actuators is not None, 'the REMUS actuators'),
         (record, 'recorded samples'),

@@ -7,7 +7,8 @@ A scenario file is YAML (see ``config/scenarios/paper_dp.yaml``)::
     vehicle: remus100          # a parameter file in config/ (or a path), or an inline mapping
     mission: {waypoints: [[8, 10]], acceptance_radius: 1.0, final_radius: 0.5,
               capture_line: true, slip_radius: 0, recede_margin: 1.0,
-              max_failed_approaches: 3}   # the missed-way-point rule (optional keys)
+              max_failed_approaches: 3,   # the missed-way-point rule (optional keys)
+              ball_window: 0, ball_margin: 0, passing: fly_by}   # the ball test (optional)
     controller:
       dp: {k: 1, c1: 0.5, c2: 1, W1: 1, W2: 1.5, phi: 0.001}
       waypoint: {u_d: 0.5, c: 0.5, W1: 1, W2: 0.25, phi: 0.01}
@@ -614,6 +615,7 @@ def scenario_to_mapping(scenario: 'Scenario') -> dict:
                     'final_radius': scenario.mission.final_radius,
                     'ball_window': scenario.mission.ball_window,
                     'ball_margin': scenario.mission.ball_margin,
+                    'passing': scenario.mission.passing.value,
                     **miss_rule_to_mapping(scenario.mission.rule)},
         'controller': controller_to_mapping(scenario.controller),
         'simulation': {'duration': float(scenario.duration),
@@ -648,7 +650,7 @@ def parse_scenario(data: Any, source: str = '<scenario>', base: Optional[Path] =
         mission = Mission(_waypoints(m.get('waypoints'), source),
                           m.number('acceptance_radius', 1.0), m.number('final_radius', 0.5),
                           parse_miss_rule(m), m.number('ball_window', 0.0),
-                          m.number('ball_margin', 0.0))
+                          m.number('ball_margin', 0.0), m.get('passing', 'fly_by'))
         m.finish()
         controller = parse_controller(top.get('controller'), vehicle, source)
         s = top.section('simulation')

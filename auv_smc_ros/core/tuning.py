@@ -19,13 +19,15 @@ fly on it; each choice and its figure are in the README ("Flying on a navigation
 * the near-goal region: below ``radius = min(sigma_p, 0.4 (eps - settle))`` the Lemma-1 branch,
   blended into the laws over a band of the same width (instead of a switch at 1e-6 m);
 * the supervisor's ball test reads the mean position of the last :data:`BALL_WINDOW_SAMPLES`
-  odometry samples (at least one control period), and switches from an intermediate way-point
-  within ``eps_i - margin``, ``margin = min(BALL_MARGIN_PER_SIGMA sigma_t, BALL_MARGIN_CAP
-  eps_i, eps_i - BALL_MIN_SIGMAS sigma_t)`` (not below 0) with ``sigma_t = sqrt(drift^2 +
-  white^2 / BALL_WINDOW_SAMPLES)`` the declared accuracy of that mean per axis: the true
-  position is then inside eps_i when sigma advances (a vehicle within eps_i that crosses the
-  capture line first has reached it there), while the smaller ball stays wide enough for the
-  tested position, scattered by sigma_t, to enter it.
+  odometry samples (at least one control period), and the intermediate way-points are
+  **fly-over** ones (:class:`~auv_smc_ros.core.waypoints.Passing`): once that mean is within
+  eps_i the vehicle steers through the ball to an aim point beyond p_i, and sigma advances at
+  the line through p_i normal to its course. The true position is then within the navigation
+  error of p_i (a drift of 0.2 m per axis at medium noise) instead of at the ball's measured
+  edge, which the error shifts: with fly-by switching the true position was outside eps_i in
+  1-2 % of the medium-noise way-point runs (shrinking the switched ball by a margin of the
+  declared accuracy, :func:`ball_margin`, left 98.8 %, and larger margins made the vehicle
+  circle the points); fly-over gives 100 % (README, "Flying on a navigation solution").
 
 Idempotent: tuning a tuned design again gives the same design. A declared model that is not
 active (the exact state) leaves the design unchanged.
@@ -40,7 +42,7 @@ from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.estimator import EstimatorConfig
 from auv_smc_ros.core.navigation import NavigationConfig
 from auv_smc_ros.core.smc import ControllerConfig
-from auv_smc_ros.core.waypoints import Mission
+from auv_smc_ros.core.waypoints import Mission, Passing
 
 #: Estimator time constants [s]: position 20 (see POSITION_TIME), heading 3, velocity 2, yaw
 #: rate 1, bias 8.
@@ -90,14 +92,14 @@ def tune_for_navigation(controller: ControllerConfig, mission: Mission,
                         navigation: NavigationConfig, control_period: float,
                         declared_current=None) -> Tuple[ControllerConfig, Mission]:
     """
-    Return the controller and mission (ball window) chosen for ``navigation`` (module notes).
+    Return the controller and mission (ball window, fly-over) chosen for ``navigation``.
 
     Parameters
     ----------
     controller : ControllerConfig
         The design to start from (its gains other than those listed are kept).
     mission : Mission
-        The mission (eps_n sets the settle margin; the ball window is set).
+        The mission (eps_n sets the settle margin; the ball window and fly-over are set).
     navigation : NavigationConfig
         The declared navigation accuracy and timing.
     control_period : float
@@ -128,15 +130,27 @@ def tune_for_navigation(controller: ControllerConfig, mission: Mission,
                           current_model=declared_current is not None))
     period = 1.0 / navigation.rate if navigation.rate > 0 else control_period
     window = (BALL_WINDOW_SAMPLES - 0.5) * period
+    return tuned, replace(mission, ball_window=window, ball_margin=0.0,
+                          passing=Passing.FLY_OVER)
+
+
+def ball_margin(navigation: NavigationConfig, acceptance_radius: float) -> float:
+    """
+    Return the fly-by ball margin of the declared accuracy [m] (the design before fly-over).
+
+    ``min(BALL_MARGIN_PER_SIGMA sigma_t, BALL_MARGIN_CAP eps_i, eps_i - BALL_MIN_SIGMAS
+    sigma_t)``, not below 0, with ``sigma_t = sqrt(drift^2 + white^2 / BALL_WINDOW_SAMPLES)``
+    the declared accuracy per axis of the windowed position: for a fly-by mission
+    (``mission.ball_margin``) on a navigation solution, and the comparison in the README.
+    """
     tested_sigma = math.sqrt(navigation.position_drift ** 2
                              + navigation.position_noise ** 2 / BALL_WINDOW_SAMPLES)
-    margin = max(min(BALL_MARGIN_PER_SIGMA * tested_sigma,
-                     BALL_MARGIN_CAP * mission.acceptance_radius,
-                     mission.acceptance_radius - BALL_MIN_SIGMAS * tested_sigma), 0.0)
-    return tuned, replace(mission, ball_window=window, ball_margin=margin)
+    return max(min(BALL_MARGIN_PER_SIGMA * tested_sigma,
+                   BALL_MARGIN_CAP * acceptance_radius,
+                   acceptance_radius - BALL_MIN_SIGMAS * tested_sigma), 0.0)
 
 
-__all__ = ['BALL_MARGIN_CAP', 'BALL_MARGIN_PER_SIGMA', 'BALL_MIN_SIGMAS', 'BALL_WINDOW_SAMPLES',
-           'declared_position_sigma', 'NAVIGATION_ESTIMATOR',
+__all__ = ['ball_margin', 'BALL_MARGIN_CAP', 'BALL_MARGIN_PER_SIGMA', 'BALL_MIN_SIGMAS',
+           'BALL_WINDOW_SAMPLES', 'declared_position_sigma', 'NAVIGATION_ESTIMATOR',
            'NAVIGATION_PHI', 'PHI_PER_SIGMA', 'POSITION_TIME', 'POSITION_TIME_PER_NOISE',
            'tune_for_navigation', 'Tuning']

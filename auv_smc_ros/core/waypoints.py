@@ -31,6 +31,21 @@ advances when the tested position is within eps_i - margin; a vehicle that was w
 not within the smaller radius when it crosses the capture line has passed its closest approach
 inside the ball: the way-point counts as REACHED there (not missed).
 
+**Fly-over way-points** (``Mission.passing: fly_over``, issue 15). The paper's way-points are
+*fly-by*: sigma advances as the ball is entered, and the vehicle turns for the next point from
+the ball's edge. On a navigation solution whose position is off by a drift of a few tenths of a
+metre, the true position is then inside eps_i only as often as that error allows (the measured
+ball edge is the true one shifted by the error). A fly-over way-point (the aviation term: a
+point the aircraft must overfly before it turns) is passed over instead: once the tested
+position is within eps_i, the point the laws steer for (the first point of :attr:`plan`)
+becomes the *aim point* ``p_i + eps_i d``, d the unit vector from the position at the entry to
+p_i, so the vehicle goes straight through the ball rather than chasing p_i (whose bearing turns
+ever faster as the distance shrinks: the vehicle would circle it); sigma advances when the
+tested position crosses the *pass line*, the line through p_i normal to d. The true position is
+then within the navigation error of p_i. A vehicle that crosses the pass line outside eps_i
+(pushed off it) approaches p_i again (the aim is dropped; the miss rule goes on as before).
+With fly-over the ball margin does not apply (refused).
+
 The rule's defaults leave the paper's missions unchanged (the vehicle enters every ball before
 it reaches any capture line, and settles on the final circle without receding): see
 ``test/test_core_waypoints.py``.
@@ -52,6 +67,24 @@ MAX_WAYPOINTS = 10000
 #: Tolerance added to eps_n when judging that the final ball is reached [m] (the metrics'
 #: ``time_to_ball`` and ``reached``, and the failed-approach rule).
 BALL_TOLERANCE = 0.05
+
+
+class Passing(enum.Enum):
+    """How the supervisor passes an intermediate way-point (module notes)."""
+
+    FLY_BY = 'fly_by'      #: sigma advances as the ball is entered (43) (the paper)
+    FLY_OVER = 'fly_over'  #: through the ball to the aim point; sigma advances at the pass line
+
+    @classmethod
+    def parse(cls, value) -> 'Passing':
+        """Parse a passing name, raising ConfigError naming the value."""
+        if isinstance(value, cls):
+            return value
+        try:
+            return cls(str(value).lower())
+        except ValueError:
+            raise ConfigError(f'mission.passing must be one of {[m.value for m in cls]}, '
+                              f'got {value!r}') from None
 
 
 @dataclass(frozen=True)
@@ -132,7 +165,9 @@ class Mission:
         [0, acceptance_radius); 0 (default, the paper): within eps_i. On a navigation
         solution whose position is off by a drift, a margin of the declared accuracy keeps
         the true position inside eps_i when sigma advances (issue 15). The metrics keep
-        eps_i on the true state.
+        eps_i on the true state. Fly-by passing only.
+    passing : Passing or str
+        ``fly_by`` (default, the paper) or ``fly_over`` (module notes).
 
     """
 
@@ -142,6 +177,7 @@ class Mission:
     rule: MissRule = field(default_factory=MissRule)
     ball_window: float = 0.0
     ball_margin: float = 0.0
+    passing: Passing = Passing.FLY_BY
 
     def __post_init__(self) -> None:
         """Validate shape, finiteness and radii; store a read-only copy of the points."""
@@ -178,6 +214,10 @@ class Mission:
             raise ConfigError(f'mission.ball_margin must be a finite number in [0, '
                               f'acceptance_radius {self.acceptance_radius:g}), got {value!r}')
         object.__setattr__(self, 'ball_margin', value)
+        object.__setattr__(self, 'passing', Passing.parse(self.passing))
+        if self.passing is Passing.FLY_OVER and value > 0.0:
+            raise ConfigError(f'mission.ball_margin {value!r} applies to fly_by way-points; '
+                              f'fly_over ones are passed at their pass line (set it to 0)')
         points.setflags(write=False)
         object.__setattr__(self, 'waypoints', points)
 
@@ -189,12 +229,12 @@ class Mission:
                 and self.acceptance_radius == other.acceptance_radius
                 and self.final_radius == other.final_radius and self.rule == other.rule
                 and self.ball_window == other.ball_window
-                and self.ball_margin == other.ball_margin)
+                and self.ball_margin == other.ball_margin and self.passing is other.passing)
 
     def __hash__(self) -> int:
-        """Hash the way-points' bytes, the radii, the rule and the window."""
+        """Hash the way-points' bytes, the radii, the rule, the ball test and the passing."""
         return hash((self.waypoints.tobytes(), self.acceptance_radius, self.final_radius,
-                     self.rule, self.ball_window, self.ball_margin))
+                     self.rule, self.ball_window, self.ball_margin, self.passing))
 
     @property
     def n(self) -> int:
@@ -209,6 +249,16 @@ class Mission:
     def switch_radius(self) -> float:
         """Radius of the supervisor's test of an intermediate way-point: eps_i - margin [m]."""
         return self.acceptance_radius - self.ball_margin
+
+    @property
+    def fly_over(self) -> bool:
+        """Tell whether the intermediate way-points are fly-over ones."""
+        return self.passing is Passing.FLY_OVER
+
+    @property
+    def tracks_entry(self) -> bool:
+        """Tell whether the supervisor records the entry into eps_i (ball margin, fly-over)."""
+        return self.ball_margin > 0.0 or self.passing is Passing.FLY_OVER
 
     def remaining(self, sigma: int) -> np.ndarray:
         """Way-points still to visit, the current one first (what the ``plan`` topic carries)."""
@@ -340,7 +390,8 @@ class WaypointSupervisor:
         self._closest = math.inf
         self._farthest = 0.0
         self._receding = False
-        self._entered = False     # within eps_i (ball margin > 0: not yet switched)
+        self._entered = False     # within eps_i (ball margin or fly-over: not yet switched)
+        self._aim: Optional[Tuple[float, float, float, float]] = None  # fly-over: x, y, d
         self._recent: Deque[Tuple[float, Tuple[float, float]]] = deque()
 
     def tested_position(self, t: float, position: Sequence[float]) -> Tuple[float, float]:
@@ -376,6 +427,7 @@ class WaypointSupervisor:
     def _new_point(self) -> None:
         self._behind = False
         self._entered = False
+        self._aim = None
         self._closest = math.inf
         self._farthest = 0.0
         self._receding = False
@@ -402,11 +454,14 @@ class WaypointSupervisor:
         last = mission.n - 1
         while self.sigma < last:
             wx, wy = mission.waypoints[self.sigma]
-            if np.hypot(px - wx, py - wy) <= mission.switch_radius:
+            if mission.fly_over:
+                if self._pass_over(t, px, py, wx, wy):
+                    continue
+            elif np.hypot(px - wx, py - wy) <= mission.switch_radius:
                 self._step(t, EventKind.REACHED, float(np.hypot(px - wx, py - wy)))
                 continue
             distance = _distance(px, py, wx, wy)
-            if mission.ball_margin > 0.0 and not self._entered:
+            if mission.tracks_entry and not self._entered:
                 self._entered = bool(np.hypot(px - wx, py - wy) <= mission.acceptance_radius)
             if rule.capture_line:
                 sx, sy = (mission.waypoints[self.sigma - 1] if self.sigma > 0
@@ -430,6 +485,26 @@ class WaypointSupervisor:
         if rule.max_failed_approaches:
             self._track_approach(t, px, py)
         return self.sigma
+
+    def _pass_over(self, t: float, px: float, py: float, wx: float, wy: float) -> bool:
+        """Fly-over: aim through the ball once in it; step at the pass line (True: stepped)."""
+        dx, dy = px - wx, py - wy
+        inside = bool(np.hypot(dx, dy) <= self.mission.acceptance_radius)
+        if self._aim is not None:
+            if dx * self._aim[2] + dy * self._aim[3] >= 0.0:   # on or beyond the pass line
+                if inside:
+                    self._step(t, EventKind.REACHED, float(np.hypot(dx, dy)))
+                    return True
+                self._aim = None   # passed outside the ball: approach p_i again
+        elif inside:
+            distance = float(np.hypot(dx, dy))
+            if distance == 0.0:
+                self._step(t, EventKind.REACHED, 0.0)
+                return True
+            ux, uy = -dx / distance, -dy / distance
+            radius = self.mission.acceptance_radius
+            self._aim = (wx + radius * ux, wy + radius * uy, ux, uy)
+        return False
 
     def _track_approach(self, t: float, px: float, py: float) -> None:
         """Count failed approaches of the current point; declare the goal failed after too many."""
@@ -459,10 +534,32 @@ class WaypointSupervisor:
 
     @property
     def plan(self) -> np.ndarray:
-        """Remaining way-points, current first (44); empty once the goal has failed."""
+        """
+        What the laws steer for: the remaining way-points, current first (44).
+
+        Empty once the goal has failed. While a fly-over way-point's ball is entered its first
+        point is the aim point beyond p_i (:attr:`remaining` keeps p_i).
+        """
+        if self.status is GoalStatus.FAILED:
+            return self.mission.waypoints[:0]
+        remaining = self.mission.remaining(self.sigma)
+        if self._aim is None:
+            return remaining
+        plan = np.array(remaining)
+        plan[0] = self._aim[:2]
+        return plan
+
+    @property
+    def remaining(self) -> np.ndarray:
+        """Remaining way-points of the mission, current first; empty once the goal has failed."""
         if self.status is GoalStatus.FAILED:
             return self.mission.waypoints[:0]
         return self.mission.remaining(self.sigma)
+
+    @property
+    def aim(self) -> Optional[Tuple[float, float]]:
+        """Return the fly-over aim point (x, y) [m] while one is set, else None."""
+        return None if self._aim is None else self._aim[:2]
 
     @property
     def at_final(self) -> bool:
@@ -505,6 +602,10 @@ class BatchProgress:
         self._receding = np.zeros(self.count, dtype=bool)
         self._any_receding = False
         self._entered = np.zeros(self.count, dtype=bool)
+        # Fly-over: the vehicles whose aim point is set, the points and the pass directions.
+        self._latched = np.zeros(self.count, dtype=bool)
+        self._aim_point = np.zeros((self.count, 2))
+        self._pass_x, self._pass_y = np.zeros(self.count), np.zeros(self.count)
         self._full2 = (mission.acceptance_radius * (1.0 + 1e-6)) ** 2
         # Squared radius of the ball screen: hypot and the squared sum agree within a few ulp,
         # so a vehicle inside the ball always passes the screen.
@@ -520,6 +621,7 @@ class BatchProgress:
     def _gather(self) -> None:
         points = self.mission.waypoints
         self.targets = np.asfortranarray(points[self.sigma])
+        self._set_aim()
         self.final_leg = (self.sigma >= self.last) & ~self.failed
         self.active = (self.sigma < self.last) & ~self.failed
         self.any_active = bool(self.active.any())
@@ -537,6 +639,14 @@ class BatchProgress:
             self._line = (self._leg_x != 0.0) | (self._leg_y != 0.0)
             self._all_behind = bool(np.all(self._behind | ~(self.active & self._line)))
 
+    def _set_aim(self) -> None:
+        """Set :attr:`aim`, the points the laws steer for: the targets or the fly-over aims."""
+        if self._latched.any():
+            self.aim = np.asfortranarray(np.where(self._latched[:, None], self._aim_point,
+                                                  self.targets))
+        else:
+            self.aim = self.targets
+
     @property
     def missed(self) -> List[List[int]]:
         """Return, per vehicle, the indices of the way-points given up."""
@@ -552,7 +662,8 @@ class BatchProgress:
         samples; with any other rule every sample is tracked.
         """
         rule = self.mission.rule
-        if rule.capture_line or rule.slip_radius > 0.0 or rule.max_failed_approaches:
+        if rule.capture_line or rule.slip_radius > 0.0 or rule.max_failed_approaches \
+                or self.mission.fly_over:
             return True
         if not self.any_active:
             return False
@@ -608,15 +719,18 @@ class BatchProgress:
         for _ in range(mission.n):
             self._offsets(px, py)
             dx, dy = self._dx, self._dy
-            np.less_equal(self._a, self._screen2, out=self._mask)
-            self._mask &= pending
             inside = None
-            if self._mask.any():
-                inside = pending & (np.hypot(dx, dy) <= mission.switch_radius)
+            if mission.fly_over:
+                inside = self._pass_over(pending)
+            else:
+                np.less_equal(self._a, self._screen2, out=self._mask)
+                self._mask &= pending
+                if self._mask.any():
+                    inside = pending & (np.hypot(dx, dy) <= mission.switch_radius)
             rest = pending if inside is None else pending & ~inside
             missed = captured = None
             distance = None
-            if mission.ball_margin > 0.0:
+            if mission.tracks_entry:
                 near = rest & ~self._entered & (self._a <= self._full2)
                 if near.any():
                     self._entered |= near & (np.hypot(dx, dy) <= mission.acceptance_radius)
@@ -664,6 +778,7 @@ class BatchProgress:
             self.sigma += step
             self._behind[step] = False
             self._entered[step] = False
+            self._latched[step] = False
             self._closest[step] = np.inf
             self._farthest[step] = 0.0
             self._receding[step] = False
@@ -676,6 +791,40 @@ class BatchProgress:
             if not pending.any():
                 break
         return changed
+
+    def _pass_over(self, pending: np.ndarray) -> Optional[np.ndarray]:
+        """:meth:`WaypointSupervisor._pass_over` for the ``pending`` vehicles: who steps."""
+        dx, dy = self._dx, self._dy
+        latched = pending & self._latched
+        near = pending & (self._a <= self._full2)
+        if not near.any() and not latched.any():
+            return None
+        distance = np.hypot(dx, dy)
+        inside = near & (distance <= self.mission.acceptance_radius)
+        step = np.zeros(self.count, dtype=bool)
+        changed = False
+        if latched.any():
+            crossing = latched & (dx * self._pass_x + dy * self._pass_y >= 0.0)
+            step |= crossing & inside
+            release = crossing & ~inside   # passed outside the ball: approach p_i again
+            if release.any():
+                self._latched[release] = False
+                changed = True
+        new = pending & ~latched & inside
+        if new.any():
+            step |= new & (distance == 0.0)
+            new &= distance != 0.0
+            if new.any():
+                ux, uy = -dx[new] / distance[new], -dy[new] / distance[new]
+                radius = self.mission.acceptance_radius
+                self._aim_point[new, 0] = self.targets[new, 0] + radius * ux
+                self._aim_point[new, 1] = self.targets[new, 1] + radius * uy
+                self._pass_x[new], self._pass_y[new] = ux, uy
+                self._latched |= new
+                changed = True
+        if changed:
+            self._set_aim()
+        return step
 
     def _track_approach(self, t: float, px: np.ndarray, py: np.ndarray) -> bool:
         """:meth:`WaypointSupervisor._track_approach` for every vehicle whose goal is active."""
