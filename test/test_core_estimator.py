@@ -10,10 +10,10 @@ from auv_smc_ros.core.metrics import trajectory_metrics
 from auv_smc_ros.core.navigation import navigation_preset
 from auv_smc_ros.core.scenario import load_scenario, parse_scenario, scenario_to_mapping
 from auv_smc_ros.core.smc import ControllerConfig, dp_control, waypoint_control
-from auv_smc_ros.core.tuning import tune_for_navigation
+from auv_smc_ros.core.tuning import ball_margin, tune_for_navigation
 from auv_smc_ros.core.validation import command_for_plan, RateMonitor
 from auv_smc_ros.core.vehicle import VehicleParams
-from auv_smc_ros.core.waypoints import Mission, WaypointSupervisor
+from auv_smc_ros.core.waypoints import Mission, Passing, WaypointSupervisor
 import numpy as np
 import pytest
 
@@ -162,7 +162,12 @@ def test_tuning_is_tied_to_the_declared_accuracy_and_idempotent():
         assert controller.estimator.position_time == pytest.approx(position_time)
         assert controller.estimator.enabled
         assert mission.ball_window == pytest.approx(4.5 / nav.rate)
-        assert mission.ball_margin == pytest.approx(margin)
+        assert ball_margin(nav, mission.acceptance_radius) == pytest.approx(margin)
+        if level == 'low':   # 3.5 sigma_t fits in 0.6 eps_i: fly-by within eps_i - margin
+            assert mission.passing is Passing.FLY_BY
+            assert mission.ball_margin == pytest.approx(margin)
+        else:                # it does not: fly-over way-points (no margin)
+            assert mission.passing is Passing.FLY_OVER and mission.ball_margin == 0.0
         assert tune_for_navigation(controller, mission, nav, 0.01) == (controller, mission)
     assert tune_for_navigation(scenario.controller, scenario.mission, navigation_preset('off'),
                                0.01) == (scenario.controller, scenario.mission)

@@ -19,15 +19,23 @@ fly on it; each choice and its figure are in the README ("Flying on a navigation
 * the near-goal region: below ``radius = min(sigma_p, 0.4 (eps - settle))`` the Lemma-1 branch,
   blended into the laws over a band of the same width (instead of a switch at 1e-6 m);
 * the supervisor's ball test reads the mean position of the last :data:`BALL_WINDOW_SAMPLES`
-  odometry samples (at least one control period), and the intermediate way-points are
-  **fly-over** ones (:class:`~auv_smc_ros.core.waypoints.Passing`): once that mean is within
-  eps_i the vehicle steers through the ball to an aim point beyond p_i, and sigma advances at
-  the line through p_i normal to its course. The true position is then within the navigation
-  error of p_i (a drift of 0.2 m per axis at medium noise) instead of at the ball's measured
-  edge, which the error shifts: with fly-by switching the true position was outside eps_i in
-  1-2 % of the medium-noise way-point runs (shrinking the switched ball by a margin of the
-  declared accuracy, :func:`ball_margin`, left 98.8 %, and larger margins made the vehicle
-  circle the points); fly-over gives 100 % (README, "Flying on a navigation solution").
+  odometry samples (at least one control period), whose declared accuracy per axis is
+  ``sigma_t = sqrt(drift^2 + white^2 / BALL_WINDOW_SAMPLES)`` (:func:`tested_sigma`), and
+  the intermediate way-points are passed so that the *true* position is inside eps_i:
+
+  - when ``BALL_MARGIN_PER_SIGMA sigma_t <= BALL_MARGIN_CAP eps_i`` (low noise) they stay
+    fly-by, switched within ``eps_i - margin``, ``margin = min(BALL_MARGIN_PER_SIGMA sigma_t,
+    BALL_MARGIN_CAP eps_i, eps_i - BALL_MIN_SIGMAS sigma_t)`` (:func:`ball_margin`; a vehicle
+    within eps_i that crosses the capture line first has reached it there): the true position
+    is inside eps_i when sigma advances, and the vehicle turns for the next point early;
+  - otherwise (medium, high) no margin that fits in the ball is enough (a margin of 0.6 eps_i,
+    3.5 sigma_t = 0.77 m wanted, left 98.8 % of the medium-noise way-point runs with the true
+    position in every ball; larger ones made the vehicle circle the points) and they are
+    **fly-over** (:class:`~auv_smc_ros.core.waypoints.Passing`): once the windowed position is
+    within eps_i the vehicle steers through the ball to an aim point beyond p_i and sigma
+    advances at the line through p_i normal to its course, where the true position is within
+    the navigation error of p_i: 100 % (README, "Flying on a navigation solution"). The cost
+    is a later turn (it starts over p_i, not at the ball's edge).
 
 Idempotent: tuning a tuned design again gives the same design. A declared model that is not
 active (the exact state) leaves the design unchanged.
@@ -130,27 +138,33 @@ def tune_for_navigation(controller: ControllerConfig, mission: Mission,
                           current_model=declared_current is not None))
     period = 1.0 / navigation.rate if navigation.rate > 0 else control_period
     window = (BALL_WINDOW_SAMPLES - 0.5) * period
+    eps_i = mission.acceptance_radius
+    if BALL_MARGIN_PER_SIGMA * tested_sigma(navigation) <= BALL_MARGIN_CAP * eps_i:
+        return tuned, replace(mission, ball_window=window,
+                              ball_margin=ball_margin(navigation, eps_i))
     return tuned, replace(mission, ball_window=window, ball_margin=0.0,
                           passing=Passing.FLY_OVER)
 
 
+def tested_sigma(navigation: NavigationConfig) -> float:
+    """Return the declared accuracy per axis of the windowed position the ball test reads [m]."""
+    return math.sqrt(navigation.position_drift ** 2
+                     + navigation.position_noise ** 2 / BALL_WINDOW_SAMPLES)
+
+
 def ball_margin(navigation: NavigationConfig, acceptance_radius: float) -> float:
     """
-    Return the fly-by ball margin of the declared accuracy [m] (the design before fly-over).
+    Return the fly-by ball margin of the declared accuracy [m] (module notes).
 
     ``min(BALL_MARGIN_PER_SIGMA sigma_t, BALL_MARGIN_CAP eps_i, eps_i - BALL_MIN_SIGMAS
-    sigma_t)``, not below 0, with ``sigma_t = sqrt(drift^2 + white^2 / BALL_WINDOW_SAMPLES)``
-    the declared accuracy per axis of the windowed position: for a fly-by mission
-    (``mission.ball_margin``) on a navigation solution, and the comparison in the README.
+    sigma_t)``, not below 0, ``sigma_t`` = :func:`tested_sigma`.
     """
-    tested_sigma = math.sqrt(navigation.position_drift ** 2
-                             + navigation.position_noise ** 2 / BALL_WINDOW_SAMPLES)
-    return max(min(BALL_MARGIN_PER_SIGMA * tested_sigma,
-                   BALL_MARGIN_CAP * acceptance_radius,
-                   acceptance_radius - BALL_MIN_SIGMAS * tested_sigma), 0.0)
+    sigma_t = tested_sigma(navigation)
+    return max(min(BALL_MARGIN_PER_SIGMA * sigma_t, BALL_MARGIN_CAP * acceptance_radius,
+                   acceptance_radius - BALL_MIN_SIGMAS * sigma_t), 0.0)
 
 
 __all__ = ['ball_margin', 'BALL_MARGIN_CAP', 'BALL_MARGIN_PER_SIGMA', 'BALL_MIN_SIGMAS',
-           'BALL_WINDOW_SAMPLES', 'declared_position_sigma', 'NAVIGATION_ESTIMATOR',
+           'BALL_WINDOW_SAMPLES', 'declared_position_sigma', 'tested_sigma', 'NAVIGATION_ESTIMATOR',
            'NAVIGATION_PHI', 'PHI_PER_SIGMA', 'POSITION_TIME', 'POSITION_TIME_PER_NOISE',
            'tune_for_navigation', 'Tuning']
