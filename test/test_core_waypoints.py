@@ -4,8 +4,9 @@ from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.metrics import compute_metrics, missed_waypoints, trajectory_metrics
 from auv_smc_ros.core.scenario import load_scenario, parse_scenario, scenario_to_mapping
 from auv_smc_ros.core.validation import ActuatorLimits
+from auv_smc_ros.core.runlog import IDLE, sigma_of_plan
 from auv_smc_ros.core.waypoints import (BatchProgress, EventKind, GoalStatus, Mission,
-                                        MissRule, PAPER_RULE, WaypointSupervisor)
+                                        MissRule, PAPER_RULE, Passing, WaypointSupervisor)
 import numpy as np
 import pytest
 
@@ -138,19 +139,26 @@ def random_walks(seed, count, steps, mission):
                                                        max_failed_approaches=2),
                                   MissRule(capture_line=False, max_failed_approaches=1),
                                   PAPER_RULE])
-@pytest.mark.parametrize('margin', [0.0, 0.8])
-def test_batch_follows_the_single_supervisor_exactly(rule, margin):
+@pytest.mark.parametrize('margin, passing', [(0.0, 'fly_by'), (0.8, 'fly_by'),
+                                             (0.0, 'fly_over')])
+def test_batch_follows_the_single_supervisor_exactly(rule, margin, passing):
     points = np.array([[3.0, 0.0], [3.0, 0.0], [6.0, 2.0], [2.0, 6.0], [0.0, 0.0]])
-    mission = Mission(points, 2.0, 1.0, rule, ball_margin=margin)
+    mission = Mission(points, 2.0, 1.0, rule, ball_margin=margin, passing=passing)
     count, steps = 64, 300
     positions = random_walks(3, count, steps, mission)
     batch = BatchProgress(mission, count)
     singles = [WaypointSupervisor(mission) for _ in range(count)]
+    aims = 0
     for k in range(steps):
         if k == 0 or batch.may_change(positions[k]):
             batch.update(k * 0.1, positions[k])
         for i, sup in enumerate(singles):
             sup.update(k * 0.1, positions[k, i])
+            # The point the laws steer for: the way-point or the fly-over aim, bit for bit.
+            if not sup.failed:
+                assert np.array_equal(batch.aim[i], sup.plan[0]), (k, i)
+                aims += sup.aim is not None
+    assert (aims > 0) == (passing == 'fly_over')
     kinds = set()
     for i, sup in enumerate(singles):
         assert batch.events[i] == sup.events, i
@@ -223,6 +231,55 @@ def test_a_ball_margin_switches_inside_eps_i_or_at_the_capture_line_after_enteri
     for bad in (-0.1, 1.0, float('nan')):
         with pytest.raises(ConfigError, match='ball_margin'):
             Mission(LINE.waypoints, 1.0, 0.5, ball_margin=bad)
+
+
+def test_a_fly_over_point_is_passed_over_through_an_aim_point_beyond_it():
+    mission = Mission(LINE.waypoints, 1.0, 0.5, passing='fly_over')
+    assert mission.passing is Passing.FLY_OVER and mission.fly_over
+    sup = WaypointSupervisor(mission)
+    # Approaching p_1 = (10, 0) from (0, 0.6): no aim outside the ball, the way-point steered for.
+    walk(sup, [(0.0, 0.6), (8.5, 0.6)])
+    assert sup.aim is None and np.array_equal(sup.plan, LINE.waypoints)
+    # Entered at (9.52, 0.36): the aim is 1 m beyond p_1 on the line from there through it, and
+    # sigma does not advance in the ball (fly-by would have: within eps_i).
+    sup.update(0.2, (9.52, 0.36))
+    direction = np.array([0.8, -0.6])
+    assert sup.sigma == 0 and np.allclose(sup.aim, (10.0, 0.0) + direction)
+    assert np.allclose(sup.plan[0], sup.aim) and np.array_equal(sup.plan[1:], LINE.waypoints[1:])
+    assert np.array_equal(sup.remaining, LINE.waypoints)       # p_1 itself stays the current
+    assert sigma_of_plan(sup.plan, LINE.waypoints) == 0        # the recorded plan names sigma
+    sup.update(0.3, (9.7, 0.2))
+    assert sup.sigma == 0
+    # Crossing the pass line (through p_1, normal to the course) inside the ball: reached.
+    sup.update(0.4, (10.1, -0.1))
+    assert sup.sigma == 1 and sup.aim is None
+    assert [e.kind for e in sup.events] == [EventKind.REACHED]
+    assert sup.events[0].distance == pytest.approx(np.hypot(0.1, 0.1))
+    # Pushed sideways out of the ball before the pass line: with the capture line (normal to
+    # the leg) it counts as reached there, as a fly-by point within eps_i would (it was in the
+    # ball); without it the aim is dropped at the pass line and p_1 is approached again.
+    path = [(0.0, 0.0), (9.3, 0.0), (9.6, 1.2), (10.4, 1.5)]
+    sup = WaypointSupervisor(mission)
+    walk(sup, path)
+    assert sup.sigma == 1 and [e.kind for e in sup.events] == [EventKind.REACHED]
+    sup = WaypointSupervisor(Mission(LINE.waypoints, 1.0, 0.5, PAPER_RULE, passing='fly_over'))
+    walk(sup, path[:3])
+    assert sup.aim is not None
+    sup.update(0.3, path[3])
+    assert sup.sigma == 0 and sup.aim is None and np.array_equal(sup.plan, LINE.waypoints)
+    # Exactly on the point: reached at once (no course to pass along).
+    sup = WaypointSupervisor(mission)
+    walk(sup, [(0.0, 0.0), (10.0, 0.0)])
+    assert sup.sigma == 1 and sup.events[0].distance == 0.0
+    # The final point is the DP law's: no aim there.
+    walk(sup, [(19.5, 0.0), (20.0, 0.0), (29.8, 0.0)])
+    assert sup.at_final and sup.aim is None
+    # A margin is fly-by's; a bad name is refused naming the field.
+    with pytest.raises(ConfigError, match='ball_margin 0.3 applies to fly_by'):
+        Mission(LINE.waypoints, 1.0, 0.5, ball_margin=0.3, passing='fly_over')
+    with pytest.raises(ConfigError, match="mission.passing must be one of.*'over'"):
+        Mission(LINE.waypoints, 1.0, 0.5, passing='over')
+    assert sigma_of_plan([[0.0, 0.0]], LINE.waypoints) == IDLE   # the final point: exact
 
 
 def test_metrics_count_the_balls_the_true_position_entered():

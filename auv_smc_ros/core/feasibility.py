@@ -7,8 +7,9 @@ propeller's reverse thrust; a current carries it while it turns. From those (:cl
 :func:`vehicle_envelope`) this module decides, for every way-point, whether its ball can be
 entered from the previous leg (:func:`check_mission`):
 
-* the vehicle is taken to enter the previous ball on its boundary, heading along the previous
-  leg (for p_1: at its start pose), and to turn towards the point at its minimum radius R. A
+* the vehicle is taken to enter the previous ball on its boundary (a fly-over way-point: to
+  pass over the point), heading along the previous leg (for p_1: at its start pose), and to
+  turn towards the point at its minimum radius R. A
   point outside the turning circle on its side is reached by a turn and a straight line (the
   Dubins geometry); a point inside it is not: the vehicle would pass beside it and come round
   again. The ball of radius eps is enterable when its nearest point is outside the circle,
@@ -549,11 +550,15 @@ def check_mission(mission: Mission, envelope: Envelope, start: Optional[Sequence
         if reasons:
             problems.append(Problem(j, (float(points[j][0]), float(points[j][1])), ball,
                                     needed, '; '.join(reasons)))
-        # The next leg starts where this ball is entered, heading along this leg.
+        # The next leg starts where this ball is entered (a fly-over point: over the point),
+        # heading along this leg.
         leg = _unit(points[j] - position)
         if leg is not None:
             heading = leg
-            position = points[j] - min(ball, float(np.hypot(*(points[j] - position)))) * leg
+            if not mission.fly_over:
+                position = points[j] - min(ball, float(np.hypot(*(points[j] - position)))) * leg
+            else:
+                position = np.array(points[j], dtype=float)
     return problems
 
 

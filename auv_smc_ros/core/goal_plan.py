@@ -69,7 +69,7 @@ class GoalPlan:
 def plan_goal(poses, acceptance_radius: float, final_radius: float, goal_index: int = 0,
               number_of_loops: int = 0, rule: Optional[MissRule] = None,
               max_points: int = MAX_WAYPOINTS, ball_window: float = 0.0,
-              ball_margin: float = 0.0) -> GoalPlan:
+              ball_margin: float = 0.0, passing='fly_by') -> GoalPlan:
     """
     Turn a goal's poses into the mission the supervisor flies, as Nav2 orders them.
 
@@ -89,6 +89,8 @@ def plan_goal(poses, acceptance_radius: float, final_radius: float, goal_index: 
         Largest number of way-points of the expanded mission.
     ball_window, ball_margin : float
         The supervisor's ball test (:class:`~auv_smc_ros.core.waypoints.Mission`) [s], [m].
+    passing : Passing or str
+        How the intermediate way-points are passed (``fly_by``, ``fly_over``).
 
     Returns
     -------
@@ -122,7 +124,8 @@ def plan_goal(poses, acceptance_radius: float, final_radius: float, goal_index: 
     keep[list(dropped)] = False
     try:
         mission = Mission(collapsed, acceptance_radius, final_radius,
-                          MissRule() if rule is None else rule, ball_window, ball_margin)
+                          MissRule() if rule is None else rule, ball_window, ball_margin,
+                          passing)
     except ConfigError as err:
         raise GoalRejected(str(err)) from None
     return GoalPlan(mission, tuple(int(i) for i in index[keep]), tuple(dropped))

@@ -109,13 +109,19 @@ def sigma_of_plan(plan: np.ndarray, waypoints: np.ndarray) -> int:
     -------
     int
         ``n - m`` when the plan is a non-empty tail of the mission (its last ``m`` points,
-        exactly), :data:`IDLE` otherwise (an empty plan, or the plan of another mission).
+        exactly; with ``m >= 2`` the first may differ: a fly-over way-point's aim point,
+        :class:`~auv_smc_ros.core.waypoints.Passing`), :data:`IDLE` otherwise (an empty plan,
+        or the plan of another mission).
 
     """
     plan = np.asarray(plan, dtype=float).reshape(-1, 2)
     waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 2)
     remaining, total = plan.shape[0], waypoints.shape[0]
-    if 0 < remaining <= total and np.array_equal(plan, waypoints[total - remaining:]):
+    if not 0 < remaining <= total:
+        return IDLE
+    tail = waypoints[total - remaining:]
+    if np.array_equal(plan, tail) or (remaining >= 2 and np.array_equal(plan[1:], tail[1:])
+                                      and np.isfinite(plan[0]).all()):
         return total - remaining
     return IDLE
 

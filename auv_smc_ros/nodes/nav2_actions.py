@@ -134,7 +134,8 @@ class Nav2Actions:
                           dtype=float).reshape(-1, 2)
         return plan_goal(points, settings.acceptance_radius, settings.final_radius,
                          goal_index=goal_index, number_of_loops=loops, rule=settings.rule,
-                         ball_window=settings.ball_window, ball_margin=settings.ball_margin)
+                         ball_window=settings.ball_window, ball_margin=settings.ball_margin,
+                         passing=settings.passing)
 
     def _check(self, action: str, goal) -> GoalResponse:
         try:
@@ -208,7 +209,7 @@ class Nav2Actions:
         if goal.action == 'follow_waypoints':
             feedback.current_waypoint = goal.last_index
         else:
-            distance = distance_remaining(state[:2], supervisor.plan)
+            distance = distance_remaining(state[:2], supervisor.remaining)
             speed = float(np.hypot(state[3], state[4]))
             odometry = self.node.boundary.odometry_out(msg)   # back to the node's convention
             feedback.current_pose.header = odometry.header

@@ -6,7 +6,10 @@ Goals arrive as a ``nav_msgs/Path`` on ``waypoints``, a ``geometry_msgs/PoseStam
 parameter (``ros2 param set``: the SetParameters service). A new goal replaces the mission in
 progress. ``~/start`` restarts the mission of the ``waypoints`` parameter, ``~/cancel`` clears the
 plan (the controller then holds a zero wrench). The remaining way-points, current first, go out on
-``plan`` (reliable, transient-local), stamped with the odometry stamp that produced them.
+``plan`` (reliable, transient-local), stamped with the odometry stamp that produced them; with
+``passing: fly_over``, while an intermediate way-point's ball is entered, the plan's first pose
+is the aim point beyond it that the controller steers for (the way-point is in
+``/diagnostics``: ``current_x``, ``current_y``).
 
 Faults (README, "Faults and bad input"): a goal that is empty, non-finite, too long
 (:data:`~auv_smc_ros.core.waypoints.MAX_WAYPOINTS`) or in another frame is refused with a
@@ -24,12 +27,13 @@ import math
 from typing import Any, Dict, Optional
 
 from auv_smc_ros.core.currents import declared_current
+from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.feasibility import (apply_policy, check_mission, Envelope,
                                           InfeasibleMissionError, InfeasiblePolicy)
 from auv_smc_ros.core.runlog import IDLE, sigma_of_plan
 from auv_smc_ros.core.validation import collapse_duplicates, OdometryGate
 from auv_smc_ros.core.waypoints import (EventKind, Mission, MissRule, nearest_leg_index,
-                                        ResumeMode, WaypointSupervisor)
+                                        Passing, ResumeMode, WaypointSupervisor)
 from auv_smc_ros.nodes import diagnostics, qos
 from auv_smc_ros.nodes.boundary import Boundary, frame_specs, frames_from_values
 from auv_smc_ros.nodes.common import (check_odometry, on_clock_jump_back, run_node,
@@ -76,10 +80,17 @@ class SupervisorSettings:
                 0.0 <= self.ball_margin < self.acceptance_radius:
             raise ValueError(f'ball_margin must be a finite number in [0, acceptance_radius '
                              f'{self.acceptance_radius:g}), got {values["ball_margin"]!r}')
+        try:
+            self.passing = Passing.parse(values['passing'])
+        except ConfigError as err:
+            raise ValueError(str(err).replace('mission.', '')) from None
+        if self.passing is Passing.FLY_OVER and self.ball_margin > 0.0:
+            raise ValueError(f'ball_margin {self.ball_margin!r} applies to fly_by way-points; '
+                             f'passing fly_over passes them at their pass line (set it to 0)')
         self.waypoints = np.array(flat, dtype=float).reshape(-1, 2)
         if self.waypoints.size:
             Mission(self.waypoints, self.acceptance_radius, self.final_radius, self.rule,
-                    self.ball_window, self.ball_margin)
+                    self.ball_window, self.ball_margin, self.passing)
         self.max_stamp_jump = float(values['max_stamp_jump'])
         if not math.isfinite(self.max_stamp_jump) or self.max_stamp_jump <= 0:
             raise ValueError(f'max_stamp_jump must be a finite number > 0, got '
@@ -118,6 +129,10 @@ SPECS = [
               'acceptance_radius - ball_margin [m] (the declared navigation accuracy: the true '
               'position inside eps_i when sigma advances); 0: within eps_i (the paper)',
               0.0, 1e6),
+    ParamSpec('passing', 'fly_by', 'how intermediate way-points are passed: fly_by (sigma '
+              'advances in the ball, the paper) or fly_over (through the ball to an aim point '
+              'beyond the way-point, which is then the plan\'s first pose; sigma advances at the '
+              'line through the way-point normal to the course: on a navigation solution)'),
     ParamSpec('capture_line', True, 'give up an intermediate way-point once the vehicle has '
               'crossed the line through it normal to the leg (missed way-point)'),
     ParamSpec('slip_radius', 0.0, 'give up an intermediate way-point once the vehicle has '
@@ -251,7 +266,8 @@ class SupervisorNode(Node):
         try:
             collapsed, dropped = collapse_duplicates(points)
             mission = Mission(collapsed, settings.acceptance_radius, settings.final_radius,
-                              settings.rule, settings.ball_window, settings.ball_margin)
+                              settings.rule, settings.ball_window, settings.ball_margin,
+                              settings.passing)
         except ValueError as err:
             self.refused_goals += 1
             kept = 'no mission' if self.supervisor is None else \
@@ -424,13 +440,13 @@ class SupervisorNode(Node):
         self.last_pose = (float(state[0]), float(state[1]), float(state[2]))
         if self.supervisor is not None:
             sup = self.supervisor
-            known, failed = len(sup.events), sup.failed
+            known, failed, aim = len(sup.events), sup.failed, sup.aim
             sup.update(stamp_ns * 1e-9, state[:2])
             for event in sup.events[known:]:
                 report = True
                 remark = remark or event.kind in (EventKind.MISSED, EventKind.GOAL_FAILED)
                 self._log_event(event)
-            changed = changed or sup.failed != failed or any(
+            changed = changed or sup.failed != failed or sup.aim != aim or any(
                 e.kind in (EventKind.REACHED, EventKind.MISSED) for e in sup.events[known:])
         if changed or self.settings.publish_every_update:
             self.publish_plan(stamp_ns)
@@ -510,7 +526,7 @@ class SupervisorNode(Node):
                       'missed': ' '.join(str(i + 1) for i in missed),
                       'failed_approaches': sup.failed_approaches}
             if not sup.failed:
-                current_x, current_y = self.boundary.point_out(*sup.plan[0])
+                current_x, current_y = self.boundary.point_out(*sup.remaining[0])
                 values.update(current_x=float(current_x), current_y=float(current_y))
             if sup.failed:
                 level = diagnostics.ERROR
