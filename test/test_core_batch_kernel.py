@@ -242,6 +242,8 @@ def test_features_it_does_not_compile_fall_back_to_numpy(monkeypatch):
     margin = replace(scenario.mission, ball_margin=0.2)
     assert compiled_unsupported(margin, _scenario().controller) == \
         "the supervisor's ball margin"
+    fly_over = replace(scenario.mission, passing='fly_over')
+    assert compiled_unsupported(fly_over, _scenario().controller) == 'fly-over way-points'
     calls = []
     monkeypatch.setattr(batch_module, 'simulate_compiled', lambda *a, **k: calls.append(a))
     monkeypatch.setattr(batch_module, 'compiled_available', lambda: True)

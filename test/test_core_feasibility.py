@@ -78,6 +78,16 @@ def test_a_ball_inside_the_turning_circle_needs_the_missing_radius():
     # A declared current adds its drift over the turn.
     drifting = check_mission(mission, envelope, (0.0, 0.0, 0.0), current_ne=(0.3, 0.0))
     assert drifting[0].needed > problems[0].needed
+    # A fly-over point is passed over: the next turn starts on it, not on the ball's edge 1 m
+    # before it, and p_2, 6 m to the side of p_1 = (20, 0), needs a larger ball.
+    side = np.array([[20.0, 0.0], [20.0, 6.0], [60.0, 60.0]])
+    by = check_mission(Mission(side, 1.0, 5.0), envelope, (0.0, 0.0, 0.0))
+    over = check_mission(Mission(side, 1.0, 5.0, passing='fly_over'), envelope,
+                         (0.0, 0.0, 0.0))
+    # From (19, 0) heading north the circle's centre is (19, 10): p_2 is hypot(1, 4) from it;
+    # from (20, 0) the centre is (20, 10): p_2 is 4 m from it.
+    assert [p.index for p in by] == [1] and by[0].needed == pytest.approx(10 - math.hypot(1, 4))
+    assert [p.index for p in over] == [1] and over[0].needed == pytest.approx(6.0)
 
 
 def test_stopping_distance_and_a_current_faster_than_the_vehicle():

@@ -55,6 +55,43 @@ def test_lockstep_with_navigation_equals_offline_and_the_bag_keeps_truth_and_odo
     assert checked.ok and checked.compared == 1201, checked
 
 
+def test_fly_over_way_points_through_the_nodes_equal_offline_and_the_plan_carries_the_aim(
+        tmp_path):
+    # The tuned design at medium noise passes the way-points over (an aim point beyond each,
+    # published as the plan's first pose while its ball is entered).
+    scenario = navigated('ros_waypoints', 13.0).with_overrides(
+        tuning='navigation', uncertainty=0.2, seed=3)
+    assert scenario.mission.fly_over
+    bag = tmp_path / 'fly_over.mcap'
+    with Harness(scenario, bag=str(bag)) as harness:
+        result = harness.run()
+        assert harness.supervisor.settings.passing.value == 'fly_over'
+    trajectory = scenario.run()
+    np.testing.assert_allclose(result.state, trajectory.state, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(result.tau, trajectory.tau, rtol=0, atol=1e-9)
+    planned = result.sigma >= 0
+    np.testing.assert_array_equal(result.sigma[planned], trajectory.sigma[planned])
+    offline = trajectory_metrics(trajectory)
+    assert [e.kind.value for e in trajectory.events] == ['reached', 'reached']
+    assert result.metrics['switch_times'] == pytest.approx(offline['switch_times'])
+    # The bag's plans: the mission, then the aim point 1 m beyond p_1 as the first pose.
+    from nav_msgs.msg import Path
+    from rclpy.serialization import deserialize_message
+    from rosbags.highlevel import AnyReader
+    firsts = []
+    with AnyReader([bag]) as reader:
+        plans = [c for c in reader.connections if c.topic == '/plan']
+        for _, _, raw in reader.messages(connections=plans):
+            path = deserialize_message(raw, Path)
+            firsts.append((len(path.poses), path.poses[0].pose.position.x,
+                           path.poses[0].pose.position.y))
+    p_1 = scenario.mission.waypoints[0]
+    aims = [(x, y) for n, x, y in firsts if n == 9 and (x, y) != tuple(p_1)]
+    assert aims and all(np.hypot(x - p_1[0], y - p_1[1]) == pytest.approx(1.0) for x, y in aims)
+    run = load_run(bag)
+    np.testing.assert_array_equal(run.sigma[planned], trajectory.sigma[planned])
+
+
 def test_realtime_with_navigation_answers_every_tick():
     scenario = navigated('ros_dp', 1.0)
     with Harness(scenario, mode='realtime', real_time_factor=2.0) as harness:
@@ -68,6 +105,16 @@ def test_simulator_refuses_an_odometry_rate_above_the_control_rate(ros_context):
     with pytest.raises(ValueError, match=r'navigation\.rate must not exceed .* 200\.0'):
         SimulatorNode(context=ros_context,
                       parameter_overrides=[Parameter('navigation.rate', value=200.0)])
+
+
+@pytest.mark.parametrize('overrides, message', [
+    ({'passing': 'over'}, "passing must be one of \\['fly_by', 'fly_over'\\], got 'over'"),
+    ({'passing': 'fly_over', 'ball_margin': 0.3}, 'ball_margin 0.3 applies to fly_by')])
+def test_supervisor_refuses_a_bad_passing(ros_context, overrides, message):
+    from auv_smc_ros.nodes.supervisor import SupervisorNode
+    with pytest.raises(ValueError, match=message):
+        SupervisorNode(context=ros_context, parameter_overrides=[
+            Parameter(name, value=value) for name, value in overrides.items()])
 
 
 def test_tuned_controller_in_lockstep_equals_offline_and_warns_of_slow_odometry(tmp_path):
