@@ -2,9 +2,9 @@
 
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.metrics import compute_metrics, missed_waypoints, trajectory_metrics
+from auv_smc_ros.core.runlog import IDLE, sigma_of_plan
 from auv_smc_ros.core.scenario import load_scenario, parse_scenario, scenario_to_mapping
 from auv_smc_ros.core.validation import ActuatorLimits
-from auv_smc_ros.core.runlog import IDLE, sigma_of_plan
 from auv_smc_ros.core.waypoints import (BatchProgress, EventKind, GoalStatus, Mission,
                                         MissRule, PAPER_RULE, Passing, WaypointSupervisor)
 import numpy as np
@@ -331,6 +331,12 @@ def test_scenario_file_keys_round_trip_and_name_bad_values():
     data['mission']['max_failed_approaches'] = 1
     data['mission']['capture_line'] = 'no'
     with pytest.raises(ConfigError, match=r'x.yaml: mission.capture_line'):
+        parse_scenario(data, source='x.yaml')
+    data['mission'].update(capture_line=True, passing='fly_over')
+    assert parse_scenario(data, source='x.yaml').mission.passing is Passing.FLY_OVER
+    assert parse_scenario(scenario_to_mapping(parse_scenario(data))).mission.fly_over
+    data['mission']['passing'] = 7
+    with pytest.raises(ConfigError, match=r'x.yaml: mission.passing must be one of .*got 7'):
         parse_scenario(data, source='x.yaml')
 
 

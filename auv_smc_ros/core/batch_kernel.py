@@ -19,8 +19,9 @@ bounds) on the exact state, without a current estimate or with the true current 
 input; per-vehicle true parameters; disturbance cases 1-3 and Remark-6 currents; constant
 physical currents; actuator limits; the miss rule (capture line, slip radius, failed approaches
 and the failed goal). The numpy batch runs the rest: the navigation model, the estimator, the
-windowed ball test and the ball margin, the current observer, the ILOS baseline, the REMUS
-actuators, Gauss-Markov currents, recorded trajectories and user-defined disturbances.
+windowed ball test, the ball margin and fly-over way-points, the current observer, the ILOS
+baseline, the REMUS actuators, Gauss-Markov currents, recorded trajectories and user-defined
+disturbances.
 
 Agreement: run as plain Python this kernel gives the numpy batch's numbers bit for bit (a test).
 Compiled, numba's ``tanh`` and ``arctan2`` come from the C library, which differs from numpy's

@@ -143,8 +143,8 @@ class Trajectory:
     t: np.ndarray          #: time [s]
     state: np.ndarray      #: (K, 6) [x, y, psi, u, v, r]
     tau: np.ndarray        #: (K, 2) command applied over [t_k, t_k+1) [N, N m]
-    e: np.ndarray          #: distance to the current way-point [m]
-    beta: np.ndarray       #: bearing of the current way-point [rad]
+    e: np.ndarray          #: distance to the point steered for (way-point or fly-over aim) [m]
+    beta: np.ndarray       #: bearing of that point [rad]
     sigma: np.ndarray      #: current way-point index (0-based); n once the goal has failed
     mode: np.ndarray       #: ControlMode values
     s1: np.ndarray         #: surge sliding variable

@@ -4,7 +4,7 @@ The controller and supervisor chosen against a declared navigation accuracy (iss
 The paper's design assumes the exact state. :func:`tune_for_navigation` derives, from the
 navigation solution's declared error model (a :class:`~auv_smc_ros.core.navigation.
 NavigationConfig`: position white noise and drift, rate, latency), the settings measured to
-fly on it; each choice and its figure are in the README ("Flying on a navigation solution"):
+fly on it; each choice and its figure are in docs/usage.md ("Flying on a navigation solution"):
 
 * the controller reads a state estimate (:mod:`auv_smc_ros.core.estimator`, the time
   constants of :data:`NAVIGATION_ESTIMATOR`, the position's ``clip(100 s/m x white, 5, 20)`` s:
@@ -34,7 +34,7 @@ fly on it; each choice and its figure are in the README ("Flying on a navigation
     **fly-over** (:class:`~auv_smc_ros.core.waypoints.Passing`): once the windowed position is
     within eps_i the vehicle steers through the ball to an aim point beyond p_i and sigma
     advances at the line through p_i normal to its course, where the true position is within
-    the navigation error of p_i: 100 % (README, "Flying on a navigation solution"). The cost
+    the navigation error of p_i: 100 % (docs/usage.md, "Flying on a navigation solution"). The cost
     is a later turn (it starts over p_i, not at the ball's edge).
 
 Idempotent: tuning a tuned design again gives the same design. A declared model that is not
@@ -165,6 +165,6 @@ def ball_margin(navigation: NavigationConfig, acceptance_radius: float) -> float
 
 
 __all__ = ['ball_margin', 'BALL_MARGIN_CAP', 'BALL_MARGIN_PER_SIGMA', 'BALL_MIN_SIGMAS',
-           'BALL_WINDOW_SAMPLES', 'declared_position_sigma', 'tested_sigma', 'NAVIGATION_ESTIMATOR',
-           'NAVIGATION_PHI', 'PHI_PER_SIGMA', 'POSITION_TIME', 'POSITION_TIME_PER_NOISE',
-           'tune_for_navigation', 'Tuning']
+           'BALL_WINDOW_SAMPLES', 'declared_position_sigma', 'tested_sigma',
+           'NAVIGATION_ESTIMATOR', 'NAVIGATION_PHI', 'PHI_PER_SIGMA', 'POSITION_TIME',
+           'POSITION_TIME_PER_NOISE', 'tune_for_navigation', 'Tuning']

@@ -535,7 +535,7 @@ class WaypointSupervisor:
     @property
     def plan(self) -> np.ndarray:
         """
-        What the laws steer for: the remaining way-points, current first (44).
+        Return what the laws steer for: the remaining way-points, current first (44).
 
         Empty once the goal has failed. While a fly-over way-point's ball is entered its first
         point is the aim point beyond p_i (:attr:`remaining` keeps p_i).

@@ -131,7 +131,7 @@ SPECS = [
               0.0, 1e6),
     ParamSpec('passing', 'fly_by', 'how intermediate way-points are passed: fly_by (sigma '
               'advances in the ball, the paper) or fly_over (through the ball to an aim point '
-              'beyond the way-point, which is then the plan\'s first pose; sigma advances at the '
+              'beyond the way-point, then the first pose of the plan; sigma advances at the '
               'line through the way-point normal to the course: on a navigation solution)'),
     ParamSpec('capture_line', True, 'give up an intermediate way-point once the vehicle has '
               'crossed the line through it normal to the leg (missed way-point)'),
