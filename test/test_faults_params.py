@@ -180,6 +180,7 @@ def test_malformed_scenario_file_is_one_line_naming_the_file(tmp_path, capsys, t
     (SupervisorNode, 'acceptance_radius', 0.0, 'acceptance_radius'),
     (SupervisorNode, 'final_radius', -0.5, 'final_radius'),
     (SupervisorNode, 'max_stamp_jump', 0.0, 'max_stamp_jump'),
+    (SupervisorNode, 'passing', 'fly_under', "passing must be one of ['fly_by', 'fly_over']"),
     (ControllerNode, 'dp.phi', 0.0, 'dp.phi'),
     (ControllerNode, 'waypoint.phi', -1.0, 'waypoint.phi'),
     (ControllerNode, 'dp.W1', -1.0, 'dp.W1'),
