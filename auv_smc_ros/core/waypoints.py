@@ -261,7 +261,7 @@ class Mission:
         return self.ball_margin > 0.0 or self.passing is Passing.FLY_OVER
 
     def remaining(self, sigma: int) -> np.ndarray:
-        """Way-points still to visit, the current one first (the ``plan`` topic, fly-over aside)."""
+        """Way-points still to visit, the current one first (the ``plan``, but for fly-over)."""
         return self.waypoints[sigma:]
 
 
