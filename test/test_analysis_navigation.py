@@ -71,3 +71,22 @@ def test_command_runs_and_spectra():
     t = np.arange(1000) * 0.01
     freq, amp = amplitude_spectrum(3.0 + 2.0 * np.sin(2 * np.pi * 5.0 * t), 0.01)
     assert freq[np.argmax(amp)] == pytest.approx(5.0) and amp.max() == pytest.approx(2.0)
+
+
+def test_the_fly_over_figure_shows_the_fly_by_miss_and_none_with_fly_over(tmp_path):
+    # tools/fly_over_figure.py (docs/fly_over.png): seed 212 at medium noise, whose true
+    # position missed way-point 2 with the fly-by margin, and entered every ball with fly-over.
+    import pathlib
+    import subprocess
+    import sys
+    root = pathlib.Path(__file__).resolve().parents[1]
+    out = tmp_path / 'fly_over.png'
+    done = subprocess.run([sys.executable, str(root / 'tools' / 'fly_over_figure.py'),
+                           '--out', str(out)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    by, over = [[float(v) for v in line.split(': ')[-1].split()]
+                for line in done.stdout.splitlines() if 'closest approach' in line]
+    assert len(by) == len(over) == 8
+    assert [i for i, d in enumerate(by) if d > 1.0] == [1]     # way-point 2
+    assert max(over) < 1.0
+    assert out.stat().st_size > 10000
