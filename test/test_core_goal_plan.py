@@ -54,6 +54,14 @@ def test_bad_radii_are_rejected():
         plan_goal(POSES, 1.0, 0.0)
 
 
+def test_the_supervisors_ball_test_and_passing_go_into_the_mission():
+    plan = plan_goal(POSES, 1.0, 0.5, ball_window=0.2, passing='fly_over')
+    assert plan.mission.fly_over and plan.mission.ball_window == 0.2
+    assert not plan_goal(POSES, 1.0, 0.5).mission.fly_over
+    with pytest.raises(GoalRejected, match='ball_margin 0.3 applies to fly_by'):
+        plan_goal(POSES, 1.0, 0.5, ball_margin=0.3, passing='fly_over')
+
+
 def test_the_input_is_not_modified():
     poses = np.array(POSES)
     before = poses.copy()
