@@ -10,7 +10,8 @@ from auv_smc_ros.core.metrics import trajectory_metrics
 from auv_smc_ros.core.navigation import navigation_preset
 from auv_smc_ros.core.scenario import load_scenario, parse_scenario, scenario_to_mapping
 from auv_smc_ros.core.smc import ControllerConfig, dp_control, waypoint_control
-from auv_smc_ros.core.tuning import ball_margin, tune_for_navigation
+from auv_smc_ros.core.tuning import (ball_margin, CURRENT_OBSERVER_BANDWIDTH,
+                                     tune_for_navigation)
 from auv_smc_ros.core.validation import command_for_plan, RateMonitor
 from auv_smc_ros.core.vehicle import VehicleParams
 from auv_smc_ros.core.waypoints import Mission, Passing, WaypointSupervisor
@@ -269,3 +270,28 @@ def test_the_tuned_design_flies_the_way_points_in_a_current():
     error = trajectory.estimate - trajectory.state
     assert np.nanmax(np.hypot(error[:, 0], error[:, 1])) < 0.3
     assert np.nanmax(np.abs(np.degrees(np.angle(np.exp(1j * error[:, 2]))))) < 8.0
+
+
+def test_the_tuned_design_learns_a_cross_current_in_time_for_way_point_1():
+    # 0.3 m/s across the first leg, on the exact state: with the paper's observer (0.5 rad/s,
+    # about 13 s to settle) the estimator predicts in a current it does not know yet and is
+    # 0.57 m and 11.6 deg off within 6 s, and way-point 1 (3 m ahead) is given up; with the
+    # tuned bandwidth the estimate stays within 0.2 m and 5 deg and every ball is entered.
+    base = load_scenario('ros_waypoints').with_overrides(uncertainty=0.2, seed=0)
+    assert base.with_overrides(navigation='low', tuning='navigation').controller.current \
+        .bandwidth == base.controller.current.bandwidth == 0.5     # still water: as written
+    scenario = base.with_overrides(navigation='low', tuning='navigation', current=(0.3, 90.0))
+    assert scenario.controller.current.bandwidth == CURRENT_OBSERVER_BANDWIDTH
+    exact = scenario.with_overrides(navigation='off')
+    slow = exact.with_overrides(tuning='none', controller=replace(
+        exact.controller, current=replace(exact.controller.current, bandwidth=0.5)))
+    for design, reached in ((exact, True), (slow, False)):
+        trajectory = design.run()
+        metrics = trajectory_metrics(trajectory)
+        assert metrics['reached'] is metrics['visited'] is reached
+        assert (0 in metrics['missed_waypoints']) is not reached
+        start = trajectory.t <= 6.0
+        error = trajectory.estimate[start] - trajectory.state[start]
+        heading = np.nanmax(np.abs(np.degrees(np.angle(np.exp(1j * error[:, 2])))))
+        position = np.nanmax(np.hypot(error[:, 0], error[:, 1]))
+        assert bool(position < 0.2 and heading < 5.0) is reached

@@ -11,6 +11,12 @@ fly on it; each choice and its figure are in docs/usage.md ("Flying on a navigat
   the more precise the position samples, the more they are trusted against the dead reckoning;
   its history covers the latency): it runs at the control rate between odometry samples and
   filters the noise the boundary layer amplifies;
+* with a declared current, the current observer's bandwidth
+  :data:`CURRENT_OBSERVER_BANDWIDTH` (2 rad/s instead of 0.5): the estimator predicts in the
+  observer's estimate of the current, and the vehicle starts in an unknown one; at 0.5 rad/s
+  the estimate settles in about 13 s, longer than a leg, and in a cross current every run gave
+  up way-point 1 (the estimate 0.57 m and 11.6 deg off within 6 s on the exact state; 0.15 m
+  and 3.2 deg at 2 rad/s). In still water the bandwidth is kept as written;
 * boundary layers ``phi = clip(1.8 sigma_p, 0.3, 0.5)`` for both laws instead of 0.05
   (``sigma_p`` = sqrt(white^2 + drift^2), the declared position accuracy per axis [m]): the
   command's response to the estimate's residual noise is ``(D + W) / (M phi)`` per unit of S;
@@ -63,6 +69,10 @@ PHI_PER_SIGMA = 1.8
 #: The position time constant: ``clip(POSITION_TIME_PER_NOISE white, ...)`` [s].
 POSITION_TIME = (5.0, 20.0)
 POSITION_TIME_PER_NOISE = 100.0
+#: The current observer's natural frequency with a declared current [rad/s] (the paper's
+#: design: 0.5): it settles to 1 % in about 3.3 s instead of 13 s, within a leg; the largest
+#: measured (0.5, 1, 1.5, 2, 3) that keeps the low-noise DP's TV of tau_r within x10.
+CURRENT_OBSERVER_BANDWIDTH = 2.0
 #: Odometry samples the supervisor's ball test averages.
 BALL_WINDOW_SAMPLES = 5
 #: Ball margin: this many declared standard deviations of the tested (windowed) position ...
@@ -116,7 +126,8 @@ def tune_for_navigation(controller: ControllerConfig, mission: Mission,
         The scenario's declared current (V_north, V_east) [m/s]: with one, the estimator
         predicts in the current the laws use (``estimator.current_model``); in still water
         not (the current observer's estimate is then model error and noise, 0.05-0.1 m/s at
-        medium noise, which only adds prediction error).
+        medium noise, which only adds prediction error), and the current observer's
+        bandwidth is :data:`CURRENT_OBSERVER_BANDWIDTH` (in still water as given).
 
     """
     if not navigation.active:
@@ -136,6 +147,9 @@ def tune_for_navigation(controller: ControllerConfig, mission: Mission,
         lemma1_radius=radius, lemma1_blend=radius,
         estimator=replace(NAVIGATION_ESTIMATOR, position_time=position_time, history=history,
                           current_model=declared_current is not None))
+    if declared_current is not None:
+        tuned = replace(tuned, current=replace(tuned.current,
+                                               bandwidth=CURRENT_OBSERVER_BANDWIDTH))
     period = 1.0 / navigation.rate if navigation.rate > 0 else control_period
     window = (BALL_WINDOW_SAMPLES - 0.5) * period
     eps_i = mission.acceptance_radius
@@ -165,6 +179,6 @@ def ball_margin(navigation: NavigationConfig, acceptance_radius: float) -> float
 
 
 __all__ = ['ball_margin', 'BALL_MARGIN_CAP', 'BALL_MARGIN_PER_SIGMA', 'BALL_MIN_SIGMAS',
-           'BALL_WINDOW_SAMPLES', 'declared_position_sigma', 'tested_sigma',
-           'NAVIGATION_ESTIMATOR', 'NAVIGATION_PHI', 'PHI_PER_SIGMA', 'POSITION_TIME',
-           'POSITION_TIME_PER_NOISE', 'tune_for_navigation', 'Tuning']
+           'BALL_WINDOW_SAMPLES', 'CURRENT_OBSERVER_BANDWIDTH', 'declared_position_sigma',
+           'tested_sigma', 'NAVIGATION_ESTIMATOR', 'NAVIGATION_PHI', 'PHI_PER_SIGMA',
+           'POSITION_TIME', 'POSITION_TIME_PER_NOISE', 'tune_for_navigation', 'Tuning']
