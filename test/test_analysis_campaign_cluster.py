@@ -13,6 +13,7 @@ from pathlib import Path
 import signal
 import socket
 import sys
+import time
 
 from auv_smc_ros.analysis import campaign as campaign_module
 from auv_smc_ros.analysis import campaign_store, executors
@@ -132,7 +133,14 @@ def test_a_worker_killed_mid_campaign_loses_nothing(near_dp):
         def kill_a_busy_worker(done, total, label):
             seen.append(done)
             if done and not killed:
-                busy = [a for a, keys in runner.client.processing().items() if keys]
+                # The chunks take the same time, so both workers may have just finished one:
+                # wait (at most 5 s) for the scheduler to hand out the next.
+                deadline = time.monotonic() + 5.0
+                busy = []
+                while not busy and time.monotonic() < deadline:
+                    busy = [a for a, keys in runner.client.processing().items() if keys]
+                    if not busy:
+                        time.sleep(0.01)
                 assert busy, 'no worker is running a chunk'
                 os.kill(before[busy[0]], signal.SIGKILL)
                 killed.append(before[busy[0]])
