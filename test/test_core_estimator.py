@@ -150,9 +150,14 @@ def test_tuning_is_tied_to_the_declared_accuracy_and_idempotent():
     # ball of at least 1.5 x that accuracy.
     low_margin = 3.5 * math.sqrt(0.05 ** 2 + 0.05 ** 2 / 5)
     high_margin = 1.0 - 1.5 * math.sqrt(0.5 ** 2 + 0.5 ** 2 / 5)
-    for level, settle, radius, phi, position_time, margin in (
-            ('low', 3 * sigma, sigma, 0.3, 5.0, low_margin),
-            ('medium', 0.25, 0.1, 0.5, 20.0, 0.6), ('high', 0.25, 0.1, 0.5, 20.0, high_margin)):
+    # The yaw channels: 3 s and 1 s at medium's noise densities (0.5 deg and 0.3 deg/s at
+    # 20 Hz), in proportion below (0.2 deg, 0.1 deg/s at 100 Hz), kept above (high).
+    low_heading, low_yaw = (3.0 * 0.2 * 0.1 / (0.5 * math.sqrt(0.05)),
+                            1.0 * 0.1 * 0.1 / (0.3 * math.sqrt(0.05)))
+    for level, settle, radius, phi, position_time, margin, yaw_times in (
+            ('low', 3 * sigma, sigma, 0.3, 5.0, low_margin, (low_heading, low_yaw)),
+            ('medium', 0.25, 0.1, 0.5, 20.0, 0.6, (3.0, 1.0)),
+            ('high', 0.25, 0.1, 0.5, 20.0, high_margin, (3.0, 1.0))):
         nav = navigation_preset(level)
         controller, mission = tune_for_navigation(scenario.controller, scenario.mission, nav,
                                                   0.01)
@@ -161,6 +166,8 @@ def test_tuning_is_tied_to_the_declared_accuracy_and_idempotent():
         assert controller.lemma1_blend == controller.lemma1_radius
         assert controller.dp.phi == controller.waypoint.phi == pytest.approx(phi)
         assert controller.estimator.position_time == pytest.approx(position_time)
+        assert (controller.estimator.heading_time, controller.estimator.yaw_rate_time) \
+            == pytest.approx(yaw_times)
         assert controller.estimator.enabled
         assert mission.ball_window == pytest.approx(4.5 / nav.rate)
         assert ball_margin(nav, mission.acceptance_radius) == pytest.approx(margin)
@@ -170,6 +177,10 @@ def test_tuning_is_tied_to_the_declared_accuracy_and_idempotent():
         else:                # it does not: fly-over way-points (no margin)
             assert mission.passing is Passing.FLY_OVER and mission.ball_margin == 0.0
         assert tune_for_navigation(controller, mission, nav, 0.01) == (controller, mission)
+    # A channel without noise: one odometry period (a gain of 1 - 1/e per sample).
+    exact_heading = replace(navigation_preset('low'), heading_noise_deg=0.0)
+    assert tune_for_navigation(scenario.controller, scenario.mission, exact_heading, 0.01)[0] \
+        .estimator.heading_time == pytest.approx(0.01)
     assert tune_for_navigation(scenario.controller, scenario.mission, navigation_preset('off'),
                                0.01) == (scenario.controller, scenario.mission)
     tuned = scenario.with_overrides(navigation='medium', tuning='navigation')
@@ -272,20 +283,28 @@ def test_the_tuned_design_flies_the_way_points_in_a_current():
     assert np.nanmax(np.abs(np.degrees(np.angle(np.exp(1j * error[:, 2]))))) < 8.0
 
 
-def test_the_tuned_design_learns_a_cross_current_in_time_for_way_point_1():
-    # 0.3 m/s across the first leg, on the exact state: with the paper's observer (0.5 rad/s,
-    # about 13 s to settle) the estimator predicts in a current it does not know yet and is
-    # 0.57 m and 11.6 deg off within 6 s, and way-point 1 (3 m ahead) is given up; with the
-    # tuned bandwidth the estimate stays within 0.2 m and 5 deg and every ball is entered.
+@pytest.mark.parametrize('level, before', [
+    # low: the yaw channels' time constants as at medium (3 s, 1 s) and the paper's observer
+    ('low', {'heading_time': 3.0, 'yaw_rate_time': 1.0, 'bandwidth': 0.5}),
+    # medium (the reference accuracy: the yaw time constants are those): the paper's observer
+    ('medium', {'bandwidth': 0.5})])
+def test_the_tuned_design_flies_across_a_current_from_the_start(level, before):
+    # 0.3 m/s across the first leg, on the exact state. Before, the estimator relied on its
+    # model for 3 s of heading and 1 s of yaw rate while its current (the observer's, 0.5 rad/s,
+    # 13 s to settle) was wrong: 0.57 m and 11.6 deg off within 6 s at low (0.81 m, 11.1 deg
+    # at medium), way-point 1 (3 m ahead) given up. Tuned: every ball entered, the estimate
+    # within 0.2 m and 5 deg.
     base = load_scenario('ros_waypoints').with_overrides(uncertainty=0.2, seed=0)
-    assert base.with_overrides(navigation='low', tuning='navigation').controller.current \
-        .bandwidth == base.controller.current.bandwidth == 0.5     # still water: as written
-    scenario = base.with_overrides(navigation='low', tuning='navigation', current=(0.3, 90.0))
+    still = base.with_overrides(navigation=level, tuning='navigation').controller
+    assert still.current.bandwidth == base.controller.current.bandwidth == 0.5  # as written
+    scenario = base.with_overrides(navigation=level, tuning='navigation', current=(0.3, 90.0))
     assert scenario.controller.current.bandwidth == CURRENT_OBSERVER_BANDWIDTH
     exact = scenario.with_overrides(navigation='off')
-    slow = exact.with_overrides(tuning='none', controller=replace(
-        exact.controller, current=replace(exact.controller.current, bandwidth=0.5)))
-    for design, reached in ((exact, True), (slow, False)):
+    bandwidth = before.pop('bandwidth')
+    old = replace(exact.controller, estimator=replace(exact.controller.estimator, **before),
+                  current=replace(exact.controller.current, bandwidth=bandwidth))
+    for design, reached in ((exact, True), (exact.with_overrides(tuning='none', controller=old),
+                                            False)):
         trajectory = design.run()
         metrics = trajectory_metrics(trajectory)
         assert metrics['reached'] is metrics['visited'] is reached

@@ -9,14 +9,16 @@ fly on it; each choice and its figure are in docs/usage.md ("Flying on a navigat
 * the controller reads a state estimate (:mod:`auv_smc_ros.core.estimator`, the time
   constants of :data:`NAVIGATION_ESTIMATOR`, the position's ``clip(100 s/m x white, 5, 20)`` s:
   the more precise the position samples, the more they are trusted against the dead reckoning;
-  its history covers the latency): it runs at the control rate between odometry samples and
-  filters the noise the boundary layer amplifies;
+  the heading's and yaw rate's shortened in proportion to their declared noise density below
+  medium noise's, :func:`yaw_time_constants`; its history covers the latency): it runs at the
+  control rate between odometry samples and filters the noise the boundary layer amplifies;
 * with a declared current, the current observer's bandwidth
   :data:`CURRENT_OBSERVER_BANDWIDTH` (2 rad/s instead of 0.5): the estimator predicts in the
   observer's estimate of the current, and the vehicle starts in an unknown one; at 0.5 rad/s
   the estimate settles in about 13 s, longer than a leg, and in a cross current every run gave
-  up way-point 1 (the estimate 0.57 m and 11.6 deg off within 6 s on the exact state; 0.15 m
-  and 3.2 deg at 2 rad/s). In still water the bandwidth is kept as written;
+  up way-point 1 (the estimate 0.57 m and 11.6 deg off within 6 s on the exact state at low
+  noise with the yaw channels at 3 s and 1 s; 0.15 m and 3.2 deg at 2 rad/s; at medium noise
+  reached 9 % -> 90 % across the current). In still water the bandwidth is kept as written;
 * boundary layers ``phi = clip(1.8 sigma_p, 0.3, 0.5)`` for both laws instead of 0.05
   (``sigma_p`` = sqrt(white^2 + drift^2), the declared position accuracy per axis [m]): the
   command's response to the estimate's residual noise is ``(D + W) / (M phi)`` per unit of S;
@@ -73,6 +75,11 @@ POSITION_TIME_PER_NOISE = 100.0
 #: design: 0.5): it settles to 1 % in about 3.3 s instead of 13 s, within a leg; the largest
 #: measured (0.5, 1, 1.5, 2, 3) that keeps the low-noise DP's TV of tau_r within x10.
 CURRENT_OBSERVER_BANDWIDTH = 2.0
+#: Noise densities of heading [deg s^0.5] and yaw rate [deg/s s^0.5] for which the heading and
+#: yaw-rate time constants of NAVIGATION_ESTIMATOR hold (medium noise: 0.5 deg, 0.3 deg/s at
+#: 20 Hz); see :func:`yaw_time_constants`.
+YAW_REFERENCE_DENSITY = {'heading_time': 0.5 * math.sqrt(0.05),
+                         'yaw_rate_time': 0.3 * math.sqrt(0.05)}
 #: Odometry samples the supervisor's ball test averages.
 BALL_WINDOW_SAMPLES = 5
 #: Ball margin: this many declared standard deviations of the tested (windowed) position ...
@@ -140,17 +147,18 @@ def tune_for_navigation(controller: ControllerConfig, mission: Mission,
     position_time = min(max(POSITION_TIME_PER_NOISE * navigation.position_noise,
                             POSITION_TIME[0]), POSITION_TIME[1])
     history = max(NAVIGATION_ESTIMATOR.history, 2.0 * navigation.latency)
+    period = 1.0 / navigation.rate if navigation.rate > 0 else control_period
+    yaw_times = yaw_time_constants(navigation, period)
     tuned = replace(
         controller,
         dp=replace(controller.dp, phi=phi, settle=settle),
         waypoint=replace(controller.waypoint, phi=phi),
         lemma1_radius=radius, lemma1_blend=radius,
         estimator=replace(NAVIGATION_ESTIMATOR, position_time=position_time, history=history,
-                          current_model=declared_current is not None))
+                          current_model=declared_current is not None, **yaw_times))
     if declared_current is not None:
         tuned = replace(tuned, current=replace(tuned.current,
                                                bandwidth=CURRENT_OBSERVER_BANDWIDTH))
-    period = 1.0 / navigation.rate if navigation.rate > 0 else control_period
     window = (BALL_WINDOW_SAMPLES - 0.5) * period
     eps_i = mission.acceptance_radius
     if BALL_MARGIN_PER_SIGMA * tested_sigma(navigation) <= BALL_MARGIN_CAP * eps_i:
@@ -158,6 +166,24 @@ def tune_for_navigation(controller: ControllerConfig, mission: Mission,
                               ball_margin=ball_margin(navigation, eps_i))
     return tuned, replace(mission, ball_window=window, ball_margin=0.0,
                           passing=Passing.FLY_OVER)
+
+
+def yaw_time_constants(navigation: NavigationConfig, period: float) -> dict:
+    """
+    Return the estimator's heading and yaw-rate time constants for ``navigation`` [s].
+
+    A Kalman filter's steady correction time constant of a channel is ``sqrt(R / Q)``: at a
+    given model error ``Q`` proportional to the channel's noise density ``sigma sqrt(period)``
+    (``period`` the odometry period [s]). :data:`NAVIGATION_ESTIMATOR`'s constants are those of
+    the densities :data:`YAW_REFERENCE_DENSITY` (medium noise); a more accurate channel is
+    trusted in proportion, a less accurate one keeps them (measured to hold there), and none
+    goes below one odometry period.
+    """
+    own = {'heading_time': navigation.heading_noise_deg * math.sqrt(period),
+           'yaw_rate_time': navigation.yaw_rate_noise_deg * math.sqrt(period)}
+    return {name: max(getattr(NAVIGATION_ESTIMATOR, name)
+                      * min(own[name] / YAW_REFERENCE_DENSITY[name], 1.0), period)
+            for name in own}
 
 
 def tested_sigma(navigation: NavigationConfig) -> float:
@@ -181,4 +207,5 @@ def ball_margin(navigation: NavigationConfig, acceptance_radius: float) -> float
 __all__ = ['ball_margin', 'BALL_MARGIN_CAP', 'BALL_MARGIN_PER_SIGMA', 'BALL_MIN_SIGMAS',
            'BALL_WINDOW_SAMPLES', 'CURRENT_OBSERVER_BANDWIDTH', 'declared_position_sigma',
            'tested_sigma', 'NAVIGATION_ESTIMATOR', 'NAVIGATION_PHI', 'PHI_PER_SIGMA',
-           'POSITION_TIME', 'POSITION_TIME_PER_NOISE', 'tune_for_navigation', 'Tuning']
+           'POSITION_TIME', 'POSITION_TIME_PER_NOISE', 'tune_for_navigation', 'Tuning',
+           'YAW_REFERENCE_DENSITY', 'yaw_time_constants']
