@@ -249,3 +249,23 @@ def test_controller_refuses_a_bad_control_trigger_or_rate(ros_context):
         with pytest.raises((ValueError, InvalidParameterValueException), match=name):
             ControllerNode(context=ros_context,
                            parameter_overrides=[Parameter(name, value=value)])
+
+
+def test_tuned_design_in_a_cross_current_through_the_nodes_equals_offline():
+    # Low noise, 0.3 m/s across the first leg: the faster current observer and the yaw time
+    # constants of the declared accuracy reach the controller node; way-point 1 is reached
+    # (about 5 s) and lockstep equals the offline run.
+    scenario = load_scenario('ros_waypoints').with_overrides(
+        duration=6.0, navigation='low', tuning='navigation', uncertainty=0.2, seed=0,
+        current=(0.3, 90.0))
+    with Harness(scenario) as harness:
+        config = harness.controller.settings.config
+        assert config.current.bandwidth == scenario.controller.current.bandwidth == 2.0
+        assert config.estimator == scenario.controller.estimator
+        assert config.estimator.heading_time < 1.0 and config.estimator.current_model
+        result = harness.run()
+    trajectory = scenario.run()
+    np.testing.assert_allclose(result.state, trajectory.state, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(result.tau, trajectory.tau, rtol=0, atol=1e-9)
+    assert [(e.index, e.kind.value) for e in trajectory.events] == [(0, 'reached')]
+    assert result.sigma[-1] == trajectory.sigma[-1] == 1
