@@ -3,7 +3,8 @@
 from auv_smc_ros import commands
 from auv_smc_ros.analysis.rundata import RunDataError
 from auv_smc_ros.bag.errors import BagError
-from auv_smc_ros.core.errors import AuvSmcError, ConfigError, InputError, report, RunError
+from auv_smc_ros.core.errors import (AuvSmcError, ConfigError, InputError, parse_choice, report,
+                                     RunError)
 from auv_smc_ros.harness import HarnessError
 from auv_smc_ros.nodes.common import EXIT_BUG, run_node
 from auv_smc_ros.nodes.player import PlaybackError
@@ -91,3 +92,15 @@ def test_ctrl_c_while_a_node_starts_is_a_clean_exit(capsys):
     assert run_node('interrupted_while_starting', 'test', _InterruptedWhileStarting,
                     ['prog']) == 0
     assert 'Traceback' not in capsys.readouterr().err
+
+
+def test_one_parser_of_the_modes_names_the_field_and_the_value():
+    from auv_smc_ros.core.waypoints import Passing, ResumeMode
+    assert parse_choice(Passing, Passing.FLY_OVER, 'x') is Passing.FLY_OVER
+    assert parse_choice(Passing, ' Fly_Over ', 'x') is Passing.FLY_OVER
+    assert ResumeMode.parse('NEAREST_LEG') is ResumeMode.NEAREST_LEG
+    for bad in (7, None, '', 'fly-over'):
+        with pytest.raises(ConfigError) as err:
+            parse_choice(Passing, bad, 'mission.passing')
+        assert str(err.value) == (f"mission.passing must be one of ['fly_by', 'fly_over'], "
+                                  f'got {bad!r}')

@@ -46,7 +46,7 @@ import enum
 import math
 from typing import Mapping, NamedTuple, Optional, Union
 
-from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.errors import ConfigError, parse_choice
 from auv_smc_ros.core.integrate import rk4_step
 from auv_smc_ros.core.vehicle import (dynamics, PlantParams, STATE_SIZE,
                                       water_relative_velocity)
@@ -71,13 +71,7 @@ class ActuatorKind(enum.Enum):
     @classmethod
     def parse(cls, value, where: str = 'actuators') -> 'ActuatorKind':
         """Parse a name, raising ConfigError naming the field and the value."""
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise ConfigError(f'{where} must be one of {[k.value for k in cls]}, '
-                              f'got {value!r}') from None
+        return parse_choice(cls, value, where)
 
 
 def _check(where: str, name: str, value, low: float = None, positive: bool = False,

@@ -39,7 +39,7 @@ import threading
 import types
 from typing import Optional
 
-from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.errors import ConfigError, parse_choice
 
 #: Environment variable choosing the batch kernel: auto (default), compiled or numpy.
 KERNEL_ENV = 'AUV_SMC_KERNEL'
@@ -61,13 +61,7 @@ class Kernel(enum.Enum):
         """Parse a kernel name (None: :data:`KERNEL_ENV`, default auto), ConfigError if bad."""
         if value is None:
             value = os.environ.get(KERNEL_ENV) or 'auto'
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value).strip().lower())
-        except ValueError:
-            raise ConfigError(f'kernel must be one of {[k.value for k in cls]}, '
-                              f'got {value!r}') from None
+        return parse_choice(cls, value, 'kernel')
 
 
 _state = {}

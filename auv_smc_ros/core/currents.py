@@ -35,7 +35,7 @@ import enum
 import math
 from typing import Mapping, Optional, Sequence, Tuple, Union
 
-from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.errors import ConfigError, parse_choice
 import numpy as np
 
 ArrayLike = Union[float, np.ndarray]
@@ -57,13 +57,7 @@ class CurrentModel(enum.Enum):
     @classmethod
     def parse(cls, value, where: str = 'current_model') -> 'CurrentModel':
         """Parse a model name, raising ConfigError naming the field and the value."""
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise ConfigError(f'{where} must be one of {[m.value for m in cls]}, '
-                              f'got {value!r}') from None
+        return parse_choice(cls, value, where)
 
 
 def check_speed(speed, where: str = 'current speed',

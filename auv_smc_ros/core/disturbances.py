@@ -15,7 +15,7 @@ import enum
 from typing import Optional, Sequence
 
 from auv_smc_ros.core.currents import check_direction, check_speed
-from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.errors import ConfigError, parse_choice
 import numpy as np
 
 
@@ -30,13 +30,7 @@ class DisturbanceCase(enum.Enum):
     @classmethod
     def parse(cls, value) -> 'DisturbanceCase':
         """Parse a case name, raising ConfigError naming the value."""
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise ConfigError(f'disturbance case must be one of '
-                              f'{[c.value for c in cls]}, got {value!r}') from None
+        return parse_choice(cls, value, 'disturbance case')
 
 
 def _as_array(components: tuple, x: np.ndarray) -> np.ndarray:

@@ -20,8 +20,11 @@ The MCAP layer (:mod:`auv_smc_ros.bag.errors`), the run data and plots, the re-r
 harness and the campaign subclass these.
 """
 
+import enum
 import sys
-from typing import TextIO
+from typing import TextIO, Type, TypeVar
+
+EnumT = TypeVar('EnumT', bound=enum.Enum)
 
 
 class AuvSmcError(Exception):
@@ -84,5 +87,22 @@ def warn(prog: str, lines, stream: TextIO = None) -> None:
         print(f'{prog}: warning: {line}', file=stream)
 
 
-__all__ = ['AuvSmcError', 'ConfigError', 'InputError', 'one_line', 'report', 'RunError',
-           'ScenarioNotFoundError', 'warn']
+def parse_choice(choices: Type[EnumT], value, where: str) -> EnumT:
+    """
+    Return the member of the Enum ``choices`` whose value is ``value``.
+
+    A member is returned as it is; a name is matched without case or surrounding blanks.
+    Anything else raises ConfigError ``WHERE must be one of [...], got VALUE``: the one parser
+    of the package's modes (each Enum's ``parse`` names its field).
+    """
+    if isinstance(value, choices):
+        return value
+    try:
+        return choices(str(value).strip().lower())
+    except ValueError:
+        raise ConfigError(f'{where} must be one of {[m.value for m in choices]}, '
+                          f'got {value!r}') from None
+
+
+__all__ = ['AuvSmcError', 'ConfigError', 'InputError', 'one_line', 'parse_choice', 'report',
+           'RunError', 'ScenarioNotFoundError', 'warn']

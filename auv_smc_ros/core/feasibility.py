@@ -51,7 +51,7 @@ from typing import List, NamedTuple, Optional, Sequence, Tuple
 
 from auv_smc_ros.core.actuators import (actuated_dynamics, ActuatedPlant, actuator_wrench,
                                         RemusActuators, steady_rpm)
-from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.errors import ConfigError, parse_choice
 from auv_smc_ros.core.integrate import rk4_step
 from auv_smc_ros.core.vehicle import dynamics, PlantParams, VehicleParams
 from auv_smc_ros.core.waypoints import Mission
@@ -68,13 +68,7 @@ class InfeasiblePolicy(enum.Enum):
     @classmethod
     def parse(cls, value, where: str = 'infeasible') -> 'InfeasiblePolicy':
         """Parse a policy name, raising ConfigError naming the field and the value."""
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise ConfigError(f'{where} must be one of {[p.value for p in cls]}, '
-                              f'got {value!r}') from None
+        return parse_choice(cls, value, where)
 
 
 class InfeasibleMissionError(ConfigError):

@@ -34,7 +34,7 @@ import enum
 import math
 from typing import Deque, List, Mapping, NamedTuple, Optional, Sequence, Tuple
 
-from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.errors import ConfigError, parse_choice
 from auv_smc_ros.core.geometry import wrap_angle
 from auv_smc_ros.core.vehicle import STATE_SIZE
 import numpy as np
@@ -62,13 +62,7 @@ class NavigationLevel(enum.Enum):
     @classmethod
     def parse(cls, value) -> 'NavigationLevel':
         """Parse a level name, raising ConfigError naming the value."""
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise ConfigError(f'navigation level must be one of {[m.value for m in cls]}, '
-                              f'got {value!r}') from None
+        return parse_choice(cls, value, 'navigation level')
 
 
 @dataclass(frozen=True)

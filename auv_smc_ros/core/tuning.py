@@ -54,7 +54,7 @@ import enum
 import math
 from typing import Tuple
 
-from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.errors import parse_choice
 from auv_smc_ros.core.estimator import EstimatorConfig
 from auv_smc_ros.core.navigation import NavigationConfig
 from auv_smc_ros.core.smc import ControllerConfig
@@ -99,13 +99,7 @@ class Tuning(enum.Enum):
     @classmethod
     def parse(cls, value) -> 'Tuning':
         """Parse a tuning name, raising ConfigError naming the value."""
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise ConfigError(f'tuning must be one of {[m.value for m in cls]}, '
-                              f'got {value!r}') from None
+        return parse_choice(cls, value, 'tuning')
 
 
 def declared_position_sigma(navigation: NavigationConfig) -> float:

@@ -58,7 +58,7 @@ import math
 from typing import Deque, List, NamedTuple, Optional, Sequence, Tuple
 
 from auv_smc_ros.core.bounds import MAX_POSITION
-from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.errors import ConfigError, parse_choice
 import numpy as np
 
 #: Largest number of way-points a mission accepts (bounds message sizes and memory).
@@ -78,13 +78,7 @@ class Passing(enum.Enum):
     @classmethod
     def parse(cls, value) -> 'Passing':
         """Parse a passing name, raising ConfigError naming the value."""
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise ConfigError(f'mission.passing must be one of {[m.value for m in cls]}, '
-                              f'got {value!r}') from None
+        return parse_choice(cls, value, 'mission.passing')
 
 
 @dataclass(frozen=True)
@@ -907,13 +901,7 @@ class ResumeMode(enum.Enum):
     @classmethod
     def parse(cls, value) -> 'ResumeMode':
         """Parse a mode name, raising ConfigError naming the value."""
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value))
-        except ValueError:
-            raise ConfigError(f'resume must be one of {[m.value for m in cls]}, '
-                              f'got {value!r}') from None
+        return parse_choice(cls, value, 'resume')
 
 
 def nearest_leg_index(position: Sequence[float], mission: Mission) -> int:

@@ -34,7 +34,7 @@ import enum
 import math
 from typing import Dict, Optional
 
-from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.errors import parse_choice
 
 #: World and body frame ids of each convention.
 NED_WORLD, NED_BODY = 'odom_ned', 'base_link_fsd'
@@ -50,13 +50,7 @@ class FrameConvention(enum.Enum):
     @classmethod
     def parse(cls, value, where: str = 'frame_convention') -> 'FrameConvention':
         """Return the convention named ``value`` (``ned`` or ``enu``), or raise ConfigError."""
-        if isinstance(value, cls):
-            return value
-        try:
-            return cls(str(value).lower())
-        except ValueError:
-            raise ConfigError(f'{where} must be one of {[c.value for c in cls]}, '
-                              f'got {value!r}') from None
+        return parse_choice(cls, value, where)
 
 
 @dataclass(frozen=True)
