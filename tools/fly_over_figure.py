@@ -16,6 +16,7 @@ import argparse
 from dataclasses import replace
 import sys
 
+from auv_smc_ros.core.metrics import closest_approaches
 from auv_smc_ros.core.scenario import load_scenario
 from auv_smc_ros.core.tuning import ball_margin
 import matplotlib
@@ -30,18 +31,6 @@ def fly_by(scenario):
     margin = ball_margin(scenario.navigation, scenario.mission.acceptance_radius)
     mission = replace(scenario.mission, passing='fly_by', ball_margin=margin)
     return scenario.with_overrides(mission=mission, tuning='none'), margin
-
-
-def closest(trajectory, mission) -> np.ndarray:
-    """Return the true closest approach to each intermediate way-point while it was current."""
-    points = mission.waypoints
-    out = np.full(mission.n - 1, np.inf)
-    for j in range(mission.n - 1):
-        current = trajectory.sigma == j
-        if current.any():
-            out[j] = np.hypot(trajectory.state[current, 0] - points[j, 0],
-                              trajectory.state[current, 1] - points[j, 1]).min()
-    return out
 
 
 def main(argv=None) -> int:
@@ -60,7 +49,7 @@ def main(argv=None) -> int:
     points = tuned.mission.waypoints
     for ax, (title, scenario) in zip(axes, runs):
         trajectory = scenario.run()
-        near = closest(trajectory, scenario.mission)
+        near = closest_approaches(trajectory.state, trajectory.sigma, points)
         print(f'{title}: true closest approach per way-point [m]: '
               + ' '.join(f'{d:.3f}' for d in near))
         for j, (px, py) in enumerate(points[:-1]):

@@ -22,30 +22,40 @@ def switch_times(t: np.ndarray, sigma: np.ndarray) -> list:
     return times
 
 
-def balls_entered(state: np.ndarray, sigma: np.ndarray, waypoints: np.ndarray,
-                  acceptance_radius: float) -> np.ndarray:
+def closest_approaches(state: np.ndarray, sigma: np.ndarray,
+                       waypoints: np.ndarray) -> np.ndarray:
     """
-    Tell, per intermediate way-point, whether the TRUE position entered its ball while current.
+    Return, per intermediate way-point, the TRUE position's closest approach while current [m].
 
     Way-point j (j < n - 1) is current at sample k when ``sigma[k-1] <= j <= sigma[k]`` (the
-    sample at which sigma passed it included; sigma starts at 0); it was entered when the state
-    was within ``acceptance_radius`` (eps_i) of p_j at such a sample. On the exact state every
-    REACHED way-point is entered; on a navigation solution the supervisor switches on the
-    odometry, and this is the test on the truth (issue 15). ``sigma`` as the metrics use it: the
-    point the goal failed at after a failure. Returns (n - 1,) bools.
+    sample at which sigma passed it included; sigma starts at 0). ``sigma`` as the metrics use
+    it: the point the goal failed at after a failure. Returns (n - 1,) floats, inf for a
+    way-point that was never current.
     """
     state = np.asarray(state, dtype=float)
     sigma = np.asarray(sigma, dtype=np.int64)
     waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 2)
     previous = np.concatenate(([0], sigma[:-1]))
-    entered = np.zeros(max(waypoints.shape[0] - 1, 0), dtype=bool)
-    for j in range(entered.size):
+    closest = np.full(max(waypoints.shape[0] - 1, 0), np.inf)
+    for j in range(closest.size):
         current = (previous <= j) & (j <= sigma)
         if current.any():
-            inside = np.hypot(state[current, 0] - waypoints[j, 0],
-                              state[current, 1] - waypoints[j, 1]) <= acceptance_radius
-            entered[j] = bool(inside.any())
-    return entered
+            closest[j] = np.hypot(state[current, 0] - waypoints[j, 0],
+                                  state[current, 1] - waypoints[j, 1]).min()
+    return closest
+
+
+def balls_entered(state: np.ndarray, sigma: np.ndarray, waypoints: np.ndarray,
+                  acceptance_radius: float) -> np.ndarray:
+    """
+    Tell, per intermediate way-point, whether the TRUE position entered its ball while current.
+
+    It was entered when its :func:`closest_approaches` is within ``acceptance_radius`` (eps_i).
+    On the exact state every REACHED way-point is entered; on a navigation solution the
+    supervisor switches on the odometry, and this is the test on the truth (issue 15).
+    Returns (n - 1,) bools.
+    """
+    return closest_approaches(state, sigma, waypoints) <= acceptance_radius
 
 
 def total_variation(signal: np.ndarray) -> float:

@@ -81,6 +81,13 @@ class Passing(enum.Enum):
         return parse_choice(cls, value, 'mission.passing')
 
 
+def check_passing(passing: Passing, ball_margin: float) -> None:
+    """Refuse a ball margin with fly-over way-points (ConfigError naming both)."""
+    if passing is Passing.FLY_OVER and ball_margin > 0.0:
+        raise ConfigError(f'mission.ball_margin {ball_margin!r} applies to fly_by way-points; '
+                          f'fly_over ones are passed at their pass line (set it to 0)')
+
+
 @dataclass(frozen=True)
 class MissRule:
     """
@@ -209,9 +216,7 @@ class Mission:
                               f'acceptance_radius {self.acceptance_radius:g}), got {value!r}')
         object.__setattr__(self, 'ball_margin', value)
         object.__setattr__(self, 'passing', Passing.parse(self.passing))
-        if self.passing is Passing.FLY_OVER and value > 0.0:
-            raise ConfigError(f'mission.ball_margin {value!r} applies to fly_by way-points; '
-                              f'fly_over ones are passed at their pass line (set it to 0)')
+        check_passing(self.passing, value)
         points.setflags(write=False)
         object.__setattr__(self, 'waypoints', points)
 
@@ -252,7 +257,7 @@ class Mission:
     @property
     def tracks_entry(self) -> bool:
         """Tell whether the supervisor records the entry into eps_i (ball margin, fly-over)."""
-        return self.ball_margin > 0.0 or self.passing is Passing.FLY_OVER
+        return self.ball_margin > 0.0 or self.fly_over
 
     def remaining(self, sigma: int) -> np.ndarray:
         """Way-points still to visit, the current one first (the ``plan``, but for fly-over)."""
@@ -534,10 +539,8 @@ class WaypointSupervisor:
         Empty once the goal has failed. While a fly-over way-point's ball is entered its first
         point is the aim point beyond p_i (:attr:`remaining` keeps p_i).
         """
-        if self.status is GoalStatus.FAILED:
-            return self.mission.waypoints[:0]
-        remaining = self.mission.remaining(self.sigma)
-        if self._aim is None:
+        remaining = self.remaining
+        if self._aim is None or not len(remaining):
             return remaining
         plan = np.array(remaining)
         plan[0] = self._aim[:2]

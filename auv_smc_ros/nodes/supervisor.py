@@ -32,8 +32,9 @@ from auv_smc_ros.core.feasibility import (apply_policy, check_mission, Envelope,
                                           InfeasibleMissionError, InfeasiblePolicy)
 from auv_smc_ros.core.runlog import IDLE, sigma_of_plan
 from auv_smc_ros.core.validation import collapse_duplicates, OdometryGate
-from auv_smc_ros.core.waypoints import (EventKind, Mission, MissRule, nearest_leg_index,
-                                        Passing, ResumeMode, WaypointSupervisor)
+from auv_smc_ros.core.waypoints import (check_passing, EventKind, Mission, MissRule,
+                                        nearest_leg_index, Passing, ResumeMode,
+                                        WaypointSupervisor)
 from auv_smc_ros.nodes import diagnostics, qos
 from auv_smc_ros.nodes.boundary import Boundary, frame_specs, frames_from_values
 from auv_smc_ros.nodes.common import (check_odometry, on_clock_jump_back, run_node,
@@ -82,11 +83,9 @@ class SupervisorSettings:
                              f'{self.acceptance_radius:g}), got {values["ball_margin"]!r}')
         try:
             self.passing = Passing.parse(values['passing'])
+            check_passing(self.passing, self.ball_margin)
         except ConfigError as err:
             raise ValueError(str(err).replace('mission.', '')) from None
-        if self.passing is Passing.FLY_OVER and self.ball_margin > 0.0:
-            raise ValueError(f'ball_margin {self.ball_margin!r} applies to fly_by way-points; '
-                             f'passing fly_over passes them at their pass line (set it to 0)')
         self.waypoints = np.array(flat, dtype=float).reshape(-1, 2)
         if self.waypoints.size:
             Mission(self.waypoints, self.acceptance_radius, self.final_radius, self.rule,
