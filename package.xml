@@ -30,6 +30,8 @@
        lifecycle_manager (bond_core's messages) -->
   <exec_depend>nav2_msgs</exec_depend>
   <exec_depend>bond</exec_depend>
+  <!-- the supervisor's geodetic goals (goal_geo, waypoints_geo; imported when installed) -->
+  <exec_depend>geographic_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

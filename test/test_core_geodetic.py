@@ -90,3 +90,26 @@ def test_a_geodetic_mission_flies_as_its_local_one(tmp_path):
                            'without')):
         with pytest.raises(ConfigError, match=match):
             parse_scenario(dict(mapping, mission=broken), 'geo.yaml')
+
+
+def test_a_geodetic_scenario_keeps_its_datum_through_its_mapping():
+    # The datum of mission.datum is the scenario's (the supervisor's datum.* parameters come
+    # from it: test_ros_geo_goals.py); the mapping writes the mission back in latitude and
+    # longitude, and reads back to the same local way-points.
+    from auv_smc_ros.core.scenario import load_scenario, parse_scenario, scenario_to_mapping
+    local = load_scenario('ros_waypoints')
+    mapping = scenario_to_mapping(local)
+    mission = mapping['mission']
+    mission['geodetic_waypoints'] = to_geodetic(np.asarray(mission.pop('waypoints')),
+                                                DATUM).tolist()
+    mission['datum'] = DATUM.as_mapping()
+    geo = parse_scenario(mapping, 'geo.yaml')
+    assert geo.datum == DATUM and local.datum is None
+    again = scenario_to_mapping(geo)
+    assert again['mission']['datum'] == DATUM.as_mapping() and 'waypoints' not in \
+        again['mission']
+    back = parse_scenario(again, 'again.yaml')
+    assert back.datum == DATUM
+    np.testing.assert_allclose(back.mission.waypoints, local.mission.waypoints, atol=1e-6)
+    with pytest.raises(ConfigError, match='datum must be a Datum'):
+        local.with_overrides(datum=(41.0, -70.0))

@@ -15,10 +15,12 @@ PROBE = ('from tf2_msgs.msg import TFMessage; '
          'from nav2_msgs.action import FollowWaypoints, NavigateToPose; '
          'from nav2_msgs.msg import MissedWaypoint; '
          'from bond.msg import Constants, Status; '
+         'from geographic_msgs.msg import GeoPath, GeoPoseStamped; '
          'from rclpy.type_support import check_for_type_support as check; '
-         '[check(t) for t in (TFMessage, FollowWaypoints, NavigateToPose, Status)]; '
+         '[check(t) for t in (TFMessage, FollowWaypoints, NavigateToPose, Status, GeoPath)]; '
          'print(FollowWaypoints.Result.UNKNOWN, NavigateToPose.Feedback().distance_remaining, '
-         'Constants.DEFAULT_HEARTBEAT_TIMEOUT)')
+         'Constants.DEFAULT_HEARTBEAT_TIMEOUT, '
+         'len(GeoPath(poses=[GeoPoseStamped()] * 3).poses))')
 
 
 def test_a_second_build_comes_from_the_cache(interface_prefix):
@@ -32,7 +34,7 @@ def test_a_subprocess_uses_the_packages_through_the_environment(interface_prefix
     run = subprocess.run([sys.executable, '-c', PROBE], env=interface_prefix.environment(),
                          capture_output=True, text=True, timeout=60)
     assert run.returncode == 0, run.stderr
-    assert run.stdout.split() == ['600', '0.0', '4.0']
+    assert run.stdout.split() == ['600', '0.0', '4.0', '3']
     # Without the environment the same probe fails: the fixture is what makes them usable.
     bare = subprocess.run([sys.executable, '-c', PROBE], capture_output=True, text=True,
                           timeout=60)
@@ -129,7 +131,7 @@ def test_the_user_command_prints_exports_that_prepend(interface_prefix, tmp_path
                            env=env, capture_output=True, text=True, timeout=60)
     assert shell.returncode == 0, shell.stderr
     # The packages import, and what PYTHONPATH held before is still on it.
-    assert shell.stdout.split() == ['600', '0.0', '4.0', '7']
+    assert shell.stdout.split() == ['600', '0.0', '4.0', '3', '7']
     again = _command(['build', '--cache', str(cache)], env)
     assert again.returncode == 0 and f'{interface_prefix.root} (cached)' in again.stdout
 
@@ -139,7 +141,8 @@ def test_the_user_command_builds_nothing_that_is_installed(interface_prefix, tmp
                                             XDG_CACHE_HOME=str(tmp_path / 'cache')))
     run = _command(['build'], env)
     assert run.returncode == 0, run.stderr
-    assert 'tf2_msgs, nav2_msgs, bond are installed already: nothing to build' in run.stdout
+    assert ('tf2_msgs, nav2_msgs, bond, geographic_msgs are installed already: nothing to '
+            'build') in run.stdout
     assert not (tmp_path / 'cache').exists()
 
 

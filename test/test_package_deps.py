@@ -27,7 +27,7 @@ ROSDEP_KEYS = {
     'diagnostic_msgs': 'diagnostic_msgs', 'visualization_msgs': 'visualization_msgs',
     'rosgraph_msgs': 'rosgraph_msgs', 'sensor_msgs': 'sensor_msgs', 'tf2_msgs': 'tf2_msgs',
     'nav2_msgs': 'nav2_msgs', 'lifecycle_msgs': 'lifecycle_msgs', 'action_msgs': 'action_msgs',
-    'bond': 'bond',
+    'bond': 'bond', 'geographic_msgs': 'geographic_msgs',
     'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib',
     'pymap3d': 'python3-pymap3d',
     'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis',

@@ -1,4 +1,4 @@
-"""``interfaces build``: build tf2_msgs, nav2_msgs and bond where PyPI has no wheel of them."""
+"""``interfaces build``: build tf2_msgs, nav2_msgs, bond and geographic_msgs (PyPI has none)."""
 
 import argparse
 import importlib.util
@@ -7,9 +7,12 @@ from pathlib import Path
 from auv_smc_ros.interfaces.build import default_cache_root, ensure_built, PACKAGES
 
 NAME = 'interfaces'
-HELP = 'build the ROS interface packages PyPI lacks (tf2_msgs, nav2_msgs, bond)'
+HELP = ('build the ROS interface packages PyPI lacks (tf2_msgs, nav2_msgs, bond, '
+        'geographic_msgs)')
 DESCRIPTION = ("Build tf2_msgs (/tf), the part of nav2_msgs the supervisor's Nav2 actions need "
-               "and bond (the lifecycle nodes' bond with Nav2's lifecycle manager) from their "
+               "bond (the lifecycle nodes' bond with Nav2's lifecycle manager) and the part of "
+               "geographic_msgs the supervisor's geodetic goals take (goal_geo, waypoints_geo) "
+               'from their '
                'Jazzy definitions with colcon and the rosidl wheels of the venv (make setup), '
                'once: later runs take the cached install tree. The packages a ROS installation '
                'already provides are not built (--force builds them anyway). Then: '

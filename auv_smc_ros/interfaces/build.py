@@ -2,9 +2,10 @@
 Build the ROS 2 interface packages that PyPI has no wheel of, once, and cache the install tree.
 
 ``tf2_msgs`` (TFMessage, for ``/tf``), the part of ``nav2_msgs`` that the FollowWaypoints and
-NavigateToPose actions need and ``bond`` (the lifecycle nodes' bond with Nav2's lifecycle
-manager) are built here from their Jazzy definitions (``definitions/`` beside this module) with
-colcon, CMake and the ``ros-jazzy-rosidl-*`` and ``ros-jazzy-ament-cmake-*`` wheels of the venv
+NavigateToPose actions need, ``bond`` (the lifecycle nodes' bond with Nav2's lifecycle
+manager) and the part of ``geographic_msgs`` that the supervisor's geodetic goals take are built
+here from their Jazzy definitions (``definitions/`` beside this module) with colcon, CMake and
+the ``ros-jazzy-rosidl-*`` and ``ros-jazzy-ament-cmake-*`` wheels of the venv
 (requirements-dev.txt), as a ROS machine builds them, but without a ROS installation. Two things
 differ from a ROS machine (``definitions/wheel_paths.cmake``): the wheels' exported CMake targets
 name the wheel build machine's Python include directories, which this build replaces by this
@@ -37,7 +38,7 @@ from auv_smc_ros.core.errors import AuvSmcError, InputError
 #: The definitions (one directory per package, and wheel_paths.cmake).
 DEFINITIONS = Path(__file__).resolve().parent / 'definitions'
 #: The packages, in build order.
-PACKAGES = ('tf2_msgs', 'nav2_msgs', 'bond')
+PACKAGES = ('tf2_msgs', 'nav2_msgs', 'bond', 'geographic_msgs')
 #: Written into an install tree once it is complete.
 COMPLETE_MARKER = 'AUV_SMC_ROS_COMPLETE'
 #: Largest time a build may take [s] (about 40 s on 2 cores here).

@@ -81,7 +81,15 @@ def supervisor_parameters(scenario: Scenario, lockstep: bool,
         'publish_every_update': bool(lockstep),
         **miss_rule_to_mapping(scenario.mission.rule),
         **envelope_parameters(scenario),
+        **datum_parameters(scenario),
     }
+
+
+def datum_parameters(scenario: Scenario) -> Dict[str, float]:
+    """Return the supervisor's ``datum.*`` of a geodetic scenario (``mission.datum``); or none."""
+    if scenario.datum is None:
+        return {}
+    return {f'datum.{key}': float(value) for key, value in scenario.datum.as_mapping().items()}
 
 
 def envelope_parameters(scenario: Scenario) -> Dict[str, object]:
@@ -172,5 +180,5 @@ def allocator_parameters(scenario: Scenario) -> Dict[str, object]:
 
 
 __all__ = ['allocator_parameters', 'CLOCK_PERIOD', 'controller_parameters',
-           'envelope_parameters', 'node_parameters', 'NODES', 'simulator_parameters',
-           'supervisor_parameters']
+           'datum_parameters', 'envelope_parameters', 'node_parameters', 'NODES',
+           'simulator_parameters', 'supervisor_parameters']

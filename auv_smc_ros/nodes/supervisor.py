@@ -11,6 +11,10 @@ plan (the controller then holds a zero wrench). The remaining way-points, curren
 is the aim point beyond it that the controller steers for (the way-point is in
 ``/diagnostics``: ``current_x``, ``current_y``).
 
+Geodetic goals (latitude, longitude about the ``datum.*`` parameters) arrive as a
+``geographic_msgs/GeoPoseStamped`` on ``goal_geo`` and a ``geographic_msgs/GeoPath`` on
+``waypoints_geo`` (:mod:`~auv_smc_ros.nodes.geo_goals`).
+
 Goals in another frame than ``frame_id`` are transformed into it with TF (a ``map -> odom``
 from the ``map_to_odom`` parameter when no other node gives ``odom`` a parent;
 :mod:`~auv_smc_ros.nodes.goal_frames`).
@@ -47,6 +51,7 @@ from auv_smc_ros.nodes.common import (check_odometry, on_clock_jump_back, run_no
 from auv_smc_ros.nodes.conversions import (ns_to_time, odometry_to_state,
                                            path_to_points, points_to_path, time_to_ns,
                                            with_header_stamp)
+from auv_smc_ros.nodes.geo_goals import GeoGoals
 from auv_smc_ros.nodes.goal_frames import GoalFrames
 from auv_smc_ros.nodes.nav2_actions import attach_nav2_actions
 from auv_smc_ros.nodes.params import ParameterSet
@@ -92,6 +97,7 @@ class SupervisorNode(Node):
         self.create_service(Trigger, '~/cancel', self.on_cancel)
         self._jump_handle = on_clock_jump_back(self, self.on_clock_jump_back)
         self.nav2 = attach_nav2_actions(self)   # None without nav2_msgs
+        self.geo_goals = GeoGoals(self)   # goal_geo, waypoints_geo (with geographic_msgs)
         if self.settings.waypoints.size:
             # Publish nothing before the first odometry: a previous instance's plan on offer
             # may resume the mission (see the module docstring).

@@ -16,6 +16,7 @@ from auv_smc_ros.core.guidance.resume import ResumeMode
 from auv_smc_ros.core.guidance.waypoints import check_passing, Mission, MissRule, Passing
 from auv_smc_ros.core.model.currents import declared_current
 from auv_smc_ros.nodes.boundary import frame_specs, frames_from_values
+from auv_smc_ros.nodes.geo_goals import datum_from_values, DATUM_SPECS
 from auv_smc_ros.nodes.goal_frames import check_map_to_odom
 from auv_smc_ros.nodes.params import ParamSpec
 import numpy as np
@@ -82,6 +83,7 @@ class SupervisorSettings:
             float(values['envelope.advance']), float(values['envelope.transfer']),
             float(values['envelope.final_advance']), float(values['envelope.final_transfer']))
         self.declared_current = declared_current(values['declared_current'])
+        self.datum = datum_from_values(values)   # None: no geodetic goals (geo_goals.py)
 
 
 SPECS = [
@@ -153,5 +155,5 @@ SPECS = [
               'gives odom a parent within 1 s of start-up', read_only=True),
     ParamSpec('publish_map_to_odom', True, 'use and publish map_to_odom; false: map -> odom '
               'only from TF (a localisation node)', read_only=True),
-] + frame_specs('world frame of odom, plan and markers; goals in other frames are transformed '
-                'into it (TF)', 'expected child_frame_id of odom')
+] + DATUM_SPECS + frame_specs('world frame of odom, plan and markers; goals in other frames '
+                              'are transformed into it (TF)', 'expected child_frame_id of odom')

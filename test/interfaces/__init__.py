@@ -1,1 +1,1 @@
-"""The tests' build of the interface packages (tf2_msgs, part of nav2_msgs, bond): build.py."""
+"""The tests' build of the interface packages PyPI has no wheel of: build.py."""

@@ -1,5 +1,5 @@
 """
-The interface packages the tests need but PyPI has no wheel of (tf2_msgs, nav2_msgs, bond).
+The interface packages the tests need but PyPI has no wheel of (build.PACKAGES).
 
 The build itself is the package's (:mod:`auv_smc_ros.interfaces.build`, the command
 ``python -m auv_smc_ros interfaces build``); the tests keep their own cache of it under the

@@ -104,22 +104,42 @@ def to_local(points: Sequence[Sequence[float]], datum: Datum,
                           '[latitude, longitude, depth], all alike')
     out = np.empty((len(rows), width))
     for i, row in enumerate(rows):
-        name = f'{where}[{i}]'
-        lat = _coordinate(name, 'latitude', row[0], 90.0)
-        lon = _coordinate(name, 'longitude', row[1], 180.0)
-        depth = _coordinate(name, 'depth', row[2], MAX_DATUM_ALTITUDE) if width == 3 else 0.0
-        north, east, down = pymap3d.geodetic2ned(lat, lon, datum.altitude - depth,
-                                                 datum.latitude, datum.longitude,
-                                                 datum.altitude)
-        distance = math.hypot(north, east, down - depth)
-        if not distance <= min(MAX_RANGE, MAX_POSITION):
-            raise ConfigError(f'{name}: ({lat!r}, {lon!r}) is {distance:.4g} m from the datum; '
-                              f'at most {min(MAX_RANGE, MAX_POSITION):g} m (the tangent plane '
-                              'of the datum)')
-        out[i, 0], out[i, 1] = north, east
-        if width == 3:
-            out[i, 2] = down
+        point = point_to_local(row[0], row[1], datum, f'{where}[{i}]',
+                               row[2] if width == 3 else None)
+        out[i] = point[:width]
     return out
+
+
+def point_to_local(latitude, longitude, datum: Datum, where: str = 'point',
+                   depth=None) -> np.ndarray:
+    """
+    Return one geodetic point in the datum's NED frame: ``[north, east, down]`` [m].
+
+    Parameters
+    ----------
+    latitude, longitude : float
+        WGS-84 latitude and longitude [deg] (within +-90 and +-180).
+    datum : Datum
+        The origin of the local frame.
+    where : str
+        What the point is, for the error message (``ConfigError``: ``'{where}: latitude must be
+        within +-90, got nan'``).
+    depth : float, optional
+        Depth below the datum [m, positive down]; None: at the datum's altitude (down is then
+        the fall of the ellipsoid below the tangent plane, which a planar mission drops).
+
+    """
+    lat = _coordinate(where, 'latitude', latitude, 90.0)
+    lon = _coordinate(where, 'longitude', longitude, 180.0)
+    below = 0.0 if depth is None else _coordinate(where, 'depth', depth, MAX_DATUM_ALTITUDE)
+    north, east, down = pymap3d.geodetic2ned(lat, lon, datum.altitude - below,
+                                             datum.latitude, datum.longitude, datum.altitude)
+    distance = math.hypot(north, east, down - below)
+    if not distance <= min(MAX_RANGE, MAX_POSITION):
+        raise ConfigError(f'{where}: ({lat!r}, {lon!r}) is {distance:.4g} m from the datum; '
+                          f'at most {min(MAX_RANGE, MAX_POSITION):g} m (the tangent plane '
+                          'of the datum)')
+    return np.array([float(north), float(east), float(down)])
 
 
 def to_geodetic(points: np.ndarray, datum: Datum) -> np.ndarray:
@@ -137,4 +157,5 @@ def to_geodetic(points: np.ndarray, datum: Datum) -> np.ndarray:
     return np.column_stack(columns)
 
 
-__all__ = ['Datum', 'MAX_DATUM_ALTITUDE', 'MAX_RANGE', 'to_geodetic', 'to_local']
+__all__ = ['Datum', 'MAX_DATUM_ALTITUDE', 'MAX_RANGE', 'point_to_local', 'to_geodetic',
+           'to_local']

@@ -9,13 +9,13 @@ the value.
 """
 
 from pathlib import Path
-from typing import Any, Optional, Union
+from typing import Any, Optional, Tuple, Union
 
 from auv_smc_ros.core.control.tuning import Tuning
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.estimation.navigation import parse_navigation
 from auv_smc_ros.core.guidance.feasibility import InfeasiblePolicy
-from auv_smc_ros.core.guidance.geodetic import Datum, to_local
+from auv_smc_ros.core.guidance.geodetic import Datum, to_geodetic, to_local
 from auv_smc_ros.core.guidance.waypoints import Mission
 from auv_smc_ros.core.model.actuators import ActuatorKind
 from auv_smc_ros.core.model.currents import CurrentModel, GaussMarkov
@@ -44,13 +44,17 @@ def scenario_to_mapping(scenario: Scenario) -> dict:
     waypoints = scenario.mission.waypoints.tolist()
     if scenario.depths is not None:
         waypoints = [[x, y, z] for (x, y), z in zip(waypoints, scenario.depths)]
+    # A geodetic mission is written as one (its way-points back in latitude and longitude).
+    points = {'waypoints': waypoints} if scenario.datum is None else {
+        'datum': scenario.datum.as_mapping(),
+        'geodetic_waypoints': to_geodetic(scenario.mission.waypoints, scenario.datum).tolist()}
     mismatch = {} if scenario.plant_mismatch is PlantMismatch.NONE \
         else {'plant_mismatch': scenario.plant_mismatch.value}
     mapping = {
         'name': scenario.name,
         'description': scenario.description,
         'vehicle': scenario.vehicle.as_dict(),
-        'mission': {'waypoints': waypoints,
+        'mission': {**points,
                     'acceptance_radius': scenario.mission.acceptance_radius,
                     'final_radius': scenario.mission.final_radius,
                     'ball_window': scenario.mission.ball_window,
@@ -105,9 +109,11 @@ def _disturbance(top: Section) -> dict:
             'current_variation': variation}
 
 
-def mission_waypoints(mission: Section, source: str) -> np.ndarray:
+def mission_waypoints(mission: Section, source: str) -> Tuple[np.ndarray, Optional[Datum]]:
     """
-    Return the mission's way-points in the local NED frame [m], (n, 2) or (n, 3) with depths.
+    Return the mission's way-points in the local NED frame [m] and its datum (or None).
+
+    The way-points are (n, 2), or (n, 3) with depths.
 
     ``waypoints: [[x, y], ...]`` (or ``[[x, y, z], ...]``) are local already;
     ``geodetic_waypoints: [[lat, lon], ...]``
@@ -120,7 +126,7 @@ def mission_waypoints(mission: Section, source: str) -> np.ndarray:
         if datum is not None:
             raise ConfigError(f'{source}: mission.datum is given without '
                               'mission.geodetic_waypoints')
-        return parse_waypoints(local, source)
+        return parse_waypoints(local, source), None
     if local is not None:
         raise ConfigError(f'{source}: mission has both waypoints and geodetic_waypoints; give '
                           'one')
@@ -128,10 +134,11 @@ def mission_waypoints(mission: Section, source: str) -> np.ndarray:
         raise ConfigError(f'{source}: mission.geodetic_waypoints need mission.datum '
                           '{latitude, longitude} (the origin of the local NED frame)')
     where = f'{source}: mission.geodetic_waypoints'
-    points = to_local(geodetic, Datum.from_mapping(datum, f'{source}: mission.datum'), where)
+    datum = Datum.from_mapping(datum, f'{source}: mission.datum')
+    points = to_local(geodetic, datum, where)
     if points.shape[1] != 2:
         raise ConfigError(f'{where}: give [latitude, longitude] (the missions are planar)')
-    return parse_waypoints(points.tolist(), source)
+    return parse_waypoints(points.tolist(), source), datum
 
 
 def parse_scenario(data: Any, source: str = '<scenario>', base: Optional[Path] = None) -> Scenario:
@@ -143,7 +150,7 @@ def parse_scenario(data: Any, source: str = '<scenario>', base: Optional[Path] =
     vehicle = resolve_vehicle(top.get('vehicle'), source, base)
     try:
         m = top.section('mission')
-        points = mission_waypoints(m, source)
+        points, datum = mission_waypoints(m, source)
         mission = Mission(points[:, :2],
                           m.number('acceptance_radius', 1.0), m.number('final_radius', 0.5),
                           parse_miss_rule(m), m.number('ball_window', 0.0),
@@ -174,7 +181,7 @@ def parse_scenario(data: Any, source: str = '<scenario>', base: Optional[Path] =
                         controller=controller, vehicle=vehicle, uncertainty=fraction,
                         seed=seed, limits=limits, navigation=navigation, actuators=actuators,
                         actuator_model=actuator_model, tuning=tuning, infeasible=infeasible,
-                        plant_mismatch=mismatch, plant_kind=plant, depth=depth,
+                        plant_mismatch=mismatch, plant_kind=plant, depth=depth, datum=datum,
                         depths=None if points.shape[1] == 2 else tuple(points[:, 2].tolist()),
                         **disturbance, **timing)
     except ConfigError as err:

@@ -23,6 +23,7 @@ from auv_smc_ros.core.guidance.depth_envelope import apply_depth_policy
 from auv_smc_ros.core.guidance.feasibility import (apply_policy, check_mission, Envelope,
                                                    InfeasibleMissionError, InfeasiblePolicy,
                                                    vehicle_envelope)
+from auv_smc_ros.core.guidance.geodetic import Datum
 from auv_smc_ros.core.guidance.waypoints import Mission
 from auv_smc_ros.core.model.actuators import ActuatorKind, RemusActuators
 from auv_smc_ros.core.model.currents import CurrentModel, CurrentSpec, GaussMarkov
@@ -72,6 +73,9 @@ class Scenario:
     #: the way-points' depths [m] (a 3-D mission, ``[x, y, z]``); None: a planar mission
     depths: Optional[Tuple[float, ...]] = None
     depth: DepthSettings = field(default_factory=DepthSettings)
+    #: the origin of the mission's local NED frame on WGS-84 (a file's ``mission.datum``, with
+    #: ``geodetic_waypoints``); None: a local mission. The supervisor takes it as its datum.
+    datum: Optional[Datum] = None
 
     def __post_init__(self) -> None:
         """
@@ -89,6 +93,9 @@ class Scenario:
                               'propeller and rudder time constants; the ideal actuators have '
                               'none (actuators: remus)')
         object.__setattr__(self, 'plant_kind', PlantKind.parse(self.plant_kind))
+        if self.datum is not None and not isinstance(self.datum, Datum):
+            raise ConfigError(f'datum must be a Datum (latitude, longitude, altitude), got '
+                              f'{self.datum!r}')
         if self.depths is not None:
             object.__setattr__(self, 'depths', tuple(float(z) for z in self.depths))
             if len(self.depths) != self.mission.n:
