@@ -255,15 +255,20 @@ def test_no_datum_refuses_then_a_datum_set_at_run_time_is_used(geo_client, capfd
     client = geo_client()
     assert client.supervisor.settings.datum is None
     client.refused_after(_pose_type(), GOAL_TOPIC, geo_pose(DATUM.latitude, DATUM.longitude))
-    assert 'goal_geo refused: no datum is set (datum.latitude, datum.longitude are NaN)' in \
+    assert 'goal_geo refused: no datum is set (datum.latitude and datum.longitude NaN)' in \
         capfd.readouterr().err
-    # A datum with one coordinate, or out of range, is refused by the parameter service.
-    bad = client.supervisor.set_parameters_atomically([Parameter('datum.latitude',
-                                                                 value=41.0)])
-    assert not bad.successful and 'datum.longitude must be within +-180, got nan' in bad.reason
-    bad = client.supervisor.set_parameters_atomically([
-        Parameter('datum.latitude', value=91.0), Parameter('datum.longitude', value=0.0)])
-    assert not bad.successful and 'datum.latitude must be within +-90, got 91.0' in bad.reason
+    # ros2 param set sets one parameter at a time: half a datum is accepted, and unset.
+    assert client.supervisor.set_parameters_atomically([Parameter('datum.latitude',
+                                                                  value=41.0)]).successful
+    assert client.supervisor.settings.datum is None
+    client.refused_after(_pose_type(), GOAL_TOPIC, geo_pose(DATUM.latitude, DATUM.longitude))
+    assert 'goal_geo refused: no datum is set (datum.longitude NaN)' in capfd.readouterr().err
+    # Out of range is refused by the parameter service, naming the parameter and the value.
+    for name, value, words in (('datum.latitude', 91.0, 'within +-90, got 91.0'),
+                               ('datum.longitude', -180.5, 'within +-180, got -180.5'),
+                               ('datum.longitude', math.inf, 'within +-180, got inf')):
+        bad = client.supervisor.set_parameters_atomically([Parameter(name, value=value)])
+        assert not bad.successful and f'{name} must be {words}' in bad.reason, bad.reason
     assert client.supervisor.settings.datum is None
     assert client.supervisor.set_parameters_atomically(_datum_params()).successful
     assert client.supervisor.settings.datum == DATUM
@@ -272,10 +277,15 @@ def test_no_datum_refuses_then_a_datum_set_at_run_time_is_used(geo_client, capfd
     np.testing.assert_allclose(path_to_points(plan), SURVEY[2:3], atol=0.01)
 
 
-def test_a_half_set_datum_at_start_up_names_the_parameter(ros_interfaces, ros_context):
-    with pytest.raises(ValueError, match=r'datum\.latitude must be within \+-90, got nan'):
-        SupervisorNode(context=ros_context, parameter_overrides=[
-            Parameter('datum.longitude', value=-70.0)])
+def test_a_half_set_datum_at_start_up_is_one_warning_and_no_datum(geo_client, capfd):
+    capfd.readouterr()
+    client = geo_client([Parameter('datum.longitude', value=-70.0)])
+    assert client.supervisor.settings.datum is None
+    err = capfd.readouterr().err
+    assert [line for line in err.splitlines() if 'datum.latitude' in line and 'WARN' in line
+            and 'no geodetic goals until it is' in line], err
+    client.refused_after(_pose_type(), GOAL_TOPIC, geo_pose(DATUM.latitude, DATUM.longitude))
+    assert 'no datum is set (datum.latitude NaN)' in capfd.readouterr().err
 
 
 def test_without_geographic_msgs_the_node_starts_without_the_topics(ros_context, capfd):

@@ -21,7 +21,9 @@ position is taken at the datum's altitude. The header's frame id (WGS-84 is impl
 and the orientation are not used.
 
 Refusals (one logged line naming the field and the value; the mission in progress is kept and
-``refused_goals`` counts it): no datum set; a latitude or longitude that is not finite or
+``refused_goals`` counts it): no datum set (``datum.latitude`` or ``datum.longitude`` NaN: the
+one named; ``ros2 param set`` sets them one at a time, so a half-set datum is unset, with one
+warning at start-up, not an error); a latitude or longitude that is not finite or
 outside +-90 / +-180 deg; a point farther than
 :data:`~auv_smc_ros.core.guidance.geodetic.MAX_RANGE` (100 km) from the datum, where the tangent
 plane the laws fly in has left the ellipsoid by 785 m (plan a longer survey about several
@@ -34,7 +36,7 @@ starts without these two topics and logs one warning.
 """
 
 import math
-from typing import Any, Dict, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.guidance.geodetic import Datum, MAX_DATUM_ALTITUDE, point_to_local
@@ -48,30 +50,37 @@ GOAL_TOPIC, PATH_TOPIC = 'goal_geo', 'waypoints_geo'
 
 DATUM_SPECS = [
     ParamSpec('datum.latitude', math.nan, 'WGS-84 latitude of the origin of frame_id (the datum '
-              'of goal_geo and waypoints_geo) [deg, north positive]; NaN (unset, with '
-              'datum.longitude): no geodetic goals'),
+              'of goal_geo and waypoints_geo) [deg, north positive]; NaN (unset): no '
+              'geodetic goals'),
     ParamSpec('datum.longitude', math.nan, 'WGS-84 longitude of the datum [deg, east '
-              'positive]; NaN (unset, with datum.latitude): no geodetic goals'),
+              'positive]; NaN (unset): no geodetic goals'),
     ParamSpec('datum.altitude', 0.0, 'height of the datum above the WGS-84 ellipsoid [m] (the '
               'goals are planar, at this height)', -MAX_DATUM_ALTITUDE, MAX_DATUM_ALTITUDE),
 ]
 
 
+def unset_datum_names(values: Dict[str, Any]) -> List[str]:
+    """Return the names of the datum's coordinates that are unset (NaN) in ``values``."""
+    return [f'datum.{name}' for name in ('latitude', 'longitude')
+            if math.isnan(float(values[f'datum.{name}']))]
+
+
 def datum_from_values(values: Dict[str, Any]) -> Optional[Datum]:
     """
-    Return the datum of the ``datum.*`` parameter values; None when it is unset.
+    Return the datum of the ``datum.*`` parameter values; None while it is unset.
 
-    Unset is latitude and longitude both NaN; otherwise ValueError names the parameter and the
-    value (``datum.latitude must be within +-90, got 91.0``).
+    Unset is latitude or longitude NaN (``ros2 param set`` sets one at a time: the datum is
+    complete, and used, once both are); a value out of range raises ValueError naming the
+    parameter and the value (``datum.latitude must be within +-90, got 91.0``).
     """
     latitude, longitude, altitude = (float(values[f'datum.{name}'])
                                      for name in ('latitude', 'longitude', 'altitude'))
-    if math.isnan(latitude) and math.isnan(longitude):
-        return None
     try:
-        return Datum(latitude, longitude, altitude)
+        datum = Datum(0.0 if math.isnan(latitude) else latitude,
+                      0.0 if math.isnan(longitude) else longitude, altitude)
     except ConfigError as err:
         raise ValueError(str(err).replace('datum: ', 'datum.', 1)) from None
+    return None if unset_datum_names(values) else datum
 
 
 def geo_point_to_local(position, datum: Datum, where: str) -> Tuple[float, float]:
@@ -101,16 +110,19 @@ def geo_point_to_local(position, datum: Datum, where: str) -> Tuple[float, float
     return float(north), float(east)
 
 
-def geo_poses_to_local(poses: Sequence, datum: Optional[Datum], field: str) -> np.ndarray:
+def geo_poses_to_local(poses: Sequence, datum: Optional[Datum], field: str,
+                       unset: Sequence[str] = ('datum.latitude', 'datum.longitude')
+                       ) -> np.ndarray:
     """
     Return the positions of ``geographic_msgs/GeoPoseStamped`` messages as NED points (n, 2).
 
     ``field`` names the poses in the errors: ``'pose'`` for one GeoPoseStamped, ``'poses'``
-    for a GeoPath's (then ``poses[i].pose.position``). ConfigError says why a goal is refused.
+    for a GeoPath's (then ``poses[i].pose.position``); ``unset`` names the datum's unset
+    parameters (when ``datum`` is None). ConfigError says why a goal is refused.
     """
     if datum is None:
-        raise ConfigError('no datum is set (datum.latitude, datum.longitude are NaN): '
-                          'geodetic goals need the origin of the local frame')
+        raise ConfigError(f'no datum is set ({" and ".join(unset)} NaN): geodetic goals need '
+                          'the origin of the local frame')
     count = len(poses)
     if count == 0:
         raise ConfigError(f'{field} is empty')
@@ -149,13 +161,18 @@ class GeoGoals:
                 '(python -m auv_smc_ros interfaces build, or install ros-jazzy-geographic-msgs)')
             return
         pose_type, path_type = types
+        unset = unset_datum_names(node.params.values)
+        if len(unset) == 1:
+            node.get_logger().warning(f'{unset[0]} is not set (NaN): no geodetic goals until it '
+                                      'is')
         node.boundary.subscription(pose_type, GOAL_TOPIC, self.on_goal, qos.STREAM)
         node.boundary.subscription(path_type, PATH_TOPIC, self.on_path, qos.LATCHED)
 
     def _start(self, poses: Sequence, field: str, topic: str, single: bool) -> bool:
         node = self.node
         try:
-            points = geo_poses_to_local(poses, node.settings.datum, field)
+            points = geo_poses_to_local(poses, node.settings.datum, field,
+                                        unset_datum_names(node.params.values))
         except ConfigError as err:
             node.refused_goals += 1
             node.get_logger().error(f'{topic} refused: {err}; mission kept')
@@ -172,4 +189,5 @@ class GeoGoals:
 
 
 __all__ = ['DATUM_SPECS', 'datum_from_values', 'GeoGoals', 'geo_point_to_local',
-           'geo_poses_to_local', 'geographic_types', 'GOAL_TOPIC', 'PATH_TOPIC']
+           'geo_poses_to_local', 'geographic_types', 'GOAL_TOPIC', 'PATH_TOPIC',
+           'unset_datum_names']
