@@ -200,6 +200,12 @@ def _path_type():
     (lambda: geo_path([[DATUM.latitude, DATUM.longitude], [DATUM.latitude, math.nan],
                        [math.nan, math.nan]]),
      'poses[1].pose.position: longitude must be within +-180, got nan'),   # the first bad one
+    (lambda: geo_path([[DATUM.latitude, DATUM.longitude, 5.0], [DATUM.latitude, 0.0, math.nan],
+                       [DATUM.latitude, DATUM.longitude, 1e300]]),
+     'poses[1].pose.position: (41.5241, 0.0) is'),   # too far, before the bad altitude
+    (lambda: geo_path([[DATUM.latitude, DATUM.longitude, 5.0]] * 3
+                      + [[DATUM.latitude, DATUM.longitude, -math.inf]]),
+     'poses[3].pose.position: altitude must be NaN (unspecified) or within +-10000 m, got -inf'),
     (lambda: geo_path([[DATUM.latitude, DATUM.longitude]] * (MAX_WAYPOINTS + 1)),
      f'poses has {MAX_WAYPOINTS + 1} poses; at most {MAX_WAYPOINTS} are accepted'),
 ])
@@ -225,7 +231,7 @@ def test_two_bad_goals_in_a_row_then_a_good_one_is_accepted(geo_client, capfd):
     client.refused_after(_pose_type(), GOAL_TOPIC, geo_pose(math.nan, 1e300, -math.inf))
     client.refused_after(_path_type(), PATH_TOPIC, geo_path([[90.0000001, -180.0]]))
     err = capfd.readouterr().err
-    assert 'goal_geo refused: pose.position: altitude must be NaN' in err   # checked first
+    assert 'goal_geo refused: pose.position: latitude must be within +-90, got nan' in err
     assert 'waypoints_geo refused: poses[0].pose.position: latitude must be within +-90, ' \
         'got 90.0000001' in err
     lat, lon = to_geodetic(SURVEY[:1], DATUM)[0]

@@ -11,7 +11,7 @@ the supervisor's world frame ``frame_id``, i.e. of its odometry; a geodetic scen
 * ``waypoints_geo`` (``geographic_msgs/GeoPath``): a way-point mission, as ``waypoints``.
 
 Each point is converted into the datum's local tangent plane with pymap3d's exact ellipsoidal
-transform (:func:`~auv_smc_ros.core.guidance.geodetic.point_to_local`, the conversion of the
+transform (:func:`~auv_smc_ros.core.guidance.geodetic.points_to_local`, the conversion of the
 scenarios' ``geodetic_waypoints``): x north, y east in the core's NED frame, which the plan then
 goes out in in the node's ``frame_convention`` (ENU: x east, y north) and ``frame_prefix``, as
 for a local goal. The supervisor's goals are planar (``goal_pose``'s z is not used either): the
@@ -39,7 +39,7 @@ import math
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from auv_smc_ros.core.errors import ConfigError
-from auv_smc_ros.core.guidance.geodetic import Datum, MAX_DATUM_ALTITUDE, point_to_local
+from auv_smc_ros.core.guidance.geodetic import Datum, MAX_DATUM_ALTITUDE, points_to_local
 from auv_smc_ros.core.guidance.waypoints import MAX_WAYPOINTS
 from auv_smc_ros.nodes import qos
 from auv_smc_ros.nodes.params import ParamSpec
@@ -83,31 +83,37 @@ def datum_from_values(values: Dict[str, Any]) -> Optional[Datum]:
     return None if unset_datum_names(values) else datum
 
 
-def geo_point_to_local(position, datum: Datum, where: str) -> Tuple[float, float]:
+def geo_points_to_local(positions: Sequence, datum: Datum, names: Sequence[str]) -> np.ndarray:
     """
-    Return a ``geographic_msgs/GeoPoint`` as ``(north, east)`` [m] about ``datum``.
+    Return ``geographic_msgs/GeoPoint`` messages as ``[[north, east], ...]`` [m] about ``datum``.
 
     Parameters
     ----------
-    position : geographic_msgs.msg.GeoPoint
+    positions : sequence of geographic_msgs.msg.GeoPoint
         Latitude and longitude [deg], altitude [m] (NaN: unspecified; not used, but checked).
     datum : Datum
         The origin of the local frame.
-    where : str
-        The field, for the error (``poses[3].pose.position``).
+    names : sequence of str
+        The field of each point, for the error (``poses[3].pose.position``).
 
     Raises
     ------
     ConfigError
-        A value out of range or not finite, or a point beyond the tangent plane's bound.
+        For the first bad point: a value out of range or not finite, or a point beyond the
+        tangent plane's bound (:func:`~auv_smc_ros.core.guidance.geodetic.points_to_local`).
 
     """
-    altitude = float(position.altitude)
-    if not (math.isnan(altitude) or abs(altitude) <= MAX_DATUM_ALTITUDE):
-        raise ConfigError(f'{where}: altitude must be NaN (unspecified) or within '
-                          f'+-{MAX_DATUM_ALTITUDE:g} m, got {altitude!r}')
-    north, east, _ = point_to_local(position.latitude, position.longitude, datum, where)
-    return float(north), float(east)
+    count = len(positions)
+    latitudes = np.fromiter((p.latitude for p in positions), dtype=float, count=count)
+    longitudes = np.fromiter((p.longitude for p in positions), dtype=float, count=count)
+    altitudes = np.fromiter((p.altitude for p in positions), dtype=float, count=count)
+    bad_altitude = ~(np.isnan(altitudes) | (np.abs(altitudes) <= MAX_DATUM_ALTITUDE))
+    if bad_altitude.any():
+        i = int(np.argmax(bad_altitude))   # its latitude and longitude are named first
+        points_to_local(latitudes[:i + 1], longitudes[:i + 1], datum, names)
+        raise ConfigError(f'{names[i]}: altitude must be NaN (unspecified) or within '
+                          f'+-{MAX_DATUM_ALTITUDE:g} m, got {float(altitudes[i])!r}')
+    return points_to_local(latitudes, longitudes, datum, names)[:, :2]
 
 
 def geo_poses_to_local(poses: Sequence, datum: Optional[Datum], field: str,
@@ -128,10 +134,10 @@ def geo_poses_to_local(poses: Sequence, datum: Optional[Datum], field: str,
         raise ConfigError(f'{field} is empty')
     if count > MAX_WAYPOINTS:
         raise ConfigError(f'{field} has {count} poses; at most {MAX_WAYPOINTS} are accepted')
-    names = [f'{field}.position'] if field == 'pose' else \
-        [f'{field}[{i}].pose.position' for i in range(count)]
-    return np.array([geo_point_to_local(p.position if field == 'pose' else p.pose.position,
-                                        datum, name) for p, name in zip(poses, names)])
+    if field == 'pose':
+        return geo_points_to_local([poses[0].position], datum, ['pose.position'])
+    return geo_points_to_local([p.pose.position for p in poses], datum,
+                               [f'{field}[{i}].pose.position' for i in range(count)])
 
 
 def geographic_types() -> Optional[Tuple[type, type]]:
@@ -188,6 +194,6 @@ class GeoGoals:
         self._start(msg.poses, 'poses', PATH_TOPIC, False)
 
 
-__all__ = ['DATUM_SPECS', 'datum_from_values', 'GeoGoals', 'geo_point_to_local',
+__all__ = ['DATUM_SPECS', 'datum_from_values', 'GeoGoals', 'geo_points_to_local',
            'geo_poses_to_local', 'geographic_types', 'GOAL_TOPIC', 'PATH_TOPIC',
            'unset_datum_names']

@@ -15,7 +15,7 @@ given, is a depth below the datum [m, positive down] and comes out as the NED z.
 
 from dataclasses import dataclass
 import math
-from typing import Mapping, Sequence
+from typing import Mapping, Optional, Sequence
 
 from auv_smc_ros.core.bounds import MAX_POSITION
 from auv_smc_ros.core.errors import ConfigError
@@ -102,12 +102,68 @@ def to_local(points: Sequence[Sequence[float]], datum: Datum,
                                   for r in rows):
         raise ConfigError(f'{where}: each way-point must be [latitude, longitude] or '
                           '[latitude, longitude, depth], all alike')
-    out = np.empty((len(rows), width))
-    for i, row in enumerate(rows):
-        point = point_to_local(row[0], row[1], datum, f'{where}[{i}]',
-                               row[2] if width == 3 else None)
-        out[i] = point[:width]
-    return out
+    names = [f'{where}[{i}]' for i in range(len(rows))]
+    checked = [[_coordinate(name, label, value, limit)
+                for value, (label, limit) in zip(row, _COLUMNS)]
+               for row, name in zip(rows, names)]   # row by row: the first bad one is named
+    columns = list(zip(*checked))
+    local = points_to_local(columns[0], columns[1], datum, names,
+                            columns[2] if width == 3 else None)
+    return local[:, :width]
+
+
+#: The columns of a geodetic point: name and largest magnitude.
+_COLUMNS = (('latitude', 90.0), ('longitude', 180.0), ('depth', MAX_DATUM_ALTITUDE))
+
+
+def points_to_local(latitudes: Sequence[float], longitudes: Sequence[float], datum: Datum,
+                    names: Sequence[str], depths: Optional[Sequence[float]] = None
+                    ) -> np.ndarray:
+    """
+    Return geodetic points in the datum's NED frame, shape (n, 3): ``[north, east, down]`` [m].
+
+    Vectorised (one pymap3d call for all the points: a 10000-point goal costs milliseconds).
+
+    Parameters
+    ----------
+    latitudes, longitudes : sequence of float
+        WGS-84 latitude and longitude [deg] (within +-90 and +-180).
+    datum : Datum
+        The origin of the local frame.
+    names : sequence of str
+        What each point is, for the error of the first bad one (``ConfigError``:
+        ``'{name}: latitude must be within +-90, got nan'``; a point farther than
+        :data:`MAX_RANGE` from the datum: ``'{name}: (lat, lon) is 1.1e+05 m from the datum;
+        at most 100000 m ...'``).
+    depths : sequence of float, optional
+        Depths below the datum [m, positive down]; None: at the datum's altitude (down is then
+        the fall of the ellipsoid below the tangent plane, which a planar mission drops).
+
+    """
+    values = [np.asarray(latitudes, dtype=float).ravel(),
+              np.asarray(longitudes, dtype=float).ravel()]
+    if depths is not None:
+        values.append(np.asarray(depths, dtype=float).ravel())
+    bad = np.zeros(values[0].shape, dtype=bool)
+    for column, (_, limit) in zip(values, _COLUMNS):
+        bad |= ~(np.abs(column) <= limit)   # NaN is bad too
+    if bad.any():
+        i = int(np.argmax(bad))
+        for column, (label, limit) in zip(values, _COLUMNS):
+            _coordinate(names[i], label, float(column[i]), limit)   # raises for the bad one
+    lat, lon = values[0], values[1]
+    below = values[2] if depths is not None else np.zeros_like(lat)
+    north, east, down = (np.asarray(v, dtype=float).ravel() for v in pymap3d.geodetic2ned(
+        lat, lon, datum.altitude - below, datum.latitude, datum.longitude, datum.altitude))
+    distance = np.hypot(np.hypot(north, east), down - below)
+    bound = min(MAX_RANGE, MAX_POSITION)
+    far = ~(distance <= bound)
+    if far.any():
+        i = int(np.argmax(far))
+        raise ConfigError(f'{names[i]}: ({float(lat[i])!r}, {float(lon[i])!r}) is '
+                          f'{float(distance[i]):.4g} m from the datum; at most {bound:g} m (the '
+                          'tangent plane of the datum)')
+    return np.column_stack((north, east, down))
 
 
 def point_to_local(latitude, longitude, datum: Datum, where: str = 'point',
@@ -115,31 +171,13 @@ def point_to_local(latitude, longitude, datum: Datum, where: str = 'point',
     """
     Return one geodetic point in the datum's NED frame: ``[north, east, down]`` [m].
 
-    Parameters
-    ----------
-    latitude, longitude : float
-        WGS-84 latitude and longitude [deg] (within +-90 and +-180).
-    datum : Datum
-        The origin of the local frame.
-    where : str
-        What the point is, for the error message (``ConfigError``: ``'{where}: latitude must be
-        within +-90, got nan'``).
-    depth : float, optional
-        Depth below the datum [m, positive down]; None: at the datum's altitude (down is then
-        the fall of the ellipsoid below the tangent plane, which a planar mission drops).
-
+    As :func:`points_to_local` (``where`` names the point in the error); the values may be any
+    objects (a value that is not a number is refused by name).
     """
     lat = _coordinate(where, 'latitude', latitude, 90.0)
     lon = _coordinate(where, 'longitude', longitude, 180.0)
-    below = 0.0 if depth is None else _coordinate(where, 'depth', depth, MAX_DATUM_ALTITUDE)
-    north, east, down = pymap3d.geodetic2ned(lat, lon, datum.altitude - below,
-                                             datum.latitude, datum.longitude, datum.altitude)
-    distance = math.hypot(north, east, down - below)
-    if not distance <= min(MAX_RANGE, MAX_POSITION):
-        raise ConfigError(f'{where}: ({lat!r}, {lon!r}) is {distance:.4g} m from the datum; '
-                          f'at most {min(MAX_RANGE, MAX_POSITION):g} m (the tangent plane '
-                          'of the datum)')
-    return np.array([float(north), float(east), float(down)])
+    below = None if depth is None else [_coordinate(where, 'depth', depth, MAX_DATUM_ALTITUDE)]
+    return points_to_local([lat], [lon], datum, [where], below)[0]
 
 
 def to_geodetic(points: np.ndarray, datum: Datum) -> np.ndarray:
@@ -157,5 +195,5 @@ def to_geodetic(points: np.ndarray, datum: Datum) -> np.ndarray:
     return np.column_stack(columns)
 
 
-__all__ = ['Datum', 'MAX_DATUM_ALTITUDE', 'MAX_RANGE', 'point_to_local', 'to_geodetic',
-           'to_local']
+__all__ = ['Datum', 'MAX_DATUM_ALTITUDE', 'MAX_RANGE', 'point_to_local', 'points_to_local',
+           'to_geodetic', 'to_local']
