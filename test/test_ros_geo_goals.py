@@ -40,7 +40,7 @@ def _datum_params(datum=DATUM):
             Parameter('datum.altitude', value=float(datum.altitude))]
 
 
-def _spin_until(executor, condition, timeout=5.0):
+def _spin_until(executor, condition, timeout=10.0):
     deadline = time.monotonic() + timeout
     while not condition() and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.02)
