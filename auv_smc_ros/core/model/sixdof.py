@@ -225,16 +225,7 @@ def horizontal_state(x: np.ndarray) -> np.ndarray:
     vehicle (phi = theta = 0) exactly ``(u, v, r)``; when it pitches the laws still see the
     horizontal kinematics (1) they are built on.
     """
-    state = np.asarray(x, dtype=float).reshape(STATE_SIZE).tolist()
-    rot = scalar.rotation(state[IPHI], state[ITHETA], state[IPSI])
-    u, v, w, q, r = state[IU], state[IV], state[IW], state[IQ], state[IR]
-    x_dot = rot[0] * u + rot[1] * v + rot[2] * w
-    y_dot = rot[3] * u + rot[4] * v + rot[5] * w
-    cpsi, spsi = math.cos(state[IPSI]), math.sin(state[IPSI])
-    phi = state[IPHI]
-    psi_dot = (math.sin(phi) * q + math.cos(phi) * r) / math.cos(state[ITHETA])
-    return np.array((state[IX], state[IY], state[IPSI], cpsi * x_dot + spsi * y_dot,
-                     -spsi * x_dot + cpsi * y_dot, psi_dot))
+    return np.array(scalar.horizontal(np.asarray(x, dtype=float).reshape(STATE_SIZE).tolist()))
 
 
 def depth_rate(x: np.ndarray) -> float:

@@ -22,14 +22,22 @@ actuator cancels (the diving law's bound covers the first: it acts at the fins, 
 the centre, with the moment); the propeller's reaction torque rolls the vehicle (its metacentric
 height restores it). What was delivered is returned for the diagnostics and the metrics. Plain
 floats on the actuators' coefficient tuple (``A_*`` of
-:mod:`~auv_smc_ros.core.model.sixdof_scalar`), like the plant.
+:mod:`~auv_smc_ros.core.model.sixdof_scalar`), like the plant: :func:`allocation_values`
+returns a plain tuple, so that the compiled 6-DOF batch
+(:mod:`~auv_smc_ros.core.simulation.sixdof_kernel`) runs this source through ``numba.njit``;
+:func:`allocate_sixdof` names its fields.
 """
 
 import math
 from typing import NamedTuple
 
-from auv_smc_ros.core.model import sixdof_scalar as scalar
 from auv_smc_ros.core.model.actuators import MIN_FIN_SPEED2
+from auv_smc_ros.core.model.sixdof_scalar import (A_DEDUCTION, A_DIAMETER, A_KT0, A_KTSLOPE,
+                                                  A_MUUDS, A_NMAX, A_NUUDR, A_RMAX, A_SMAX,
+                                                  A_TGAIN, A_WAKE, A_XRUDDER, A_XSTERN,
+                                                  A_YUUDR, A_ZUUDS, body_current, clip,
+                                                  fin_speed_squared, propeller, rotation,
+                                                  RPM_TO_RPS)
 
 
 class SixDofAllocation(NamedTuple):
@@ -51,7 +59,7 @@ def _fin(moment: float, gain: float, speed2: float, limit: float):
     if abs(speed2) <= MIN_FIN_SPEED2:
         return 0.0, moment != 0.0
     wanted = moment / (gain * speed2)
-    angle = scalar.clip(wanted, limit)
+    angle = clip(wanted, limit)
     if not math.isfinite(angle):
         return 0.0, True
     return angle, angle != wanted
@@ -59,24 +67,41 @@ def _fin(moment: float, gain: float, speed2: float, limit: float):
 
 def _rpm(thrust: float, u_r: float, a) -> float:
     """Return the propeller speed [rpm] whose open-water thrust at u_r is ``thrust`` [N]."""
-    kt0 = a[scalar.A_KT0]
-    b = a[scalar.A_KTSLOPE] * (a[scalar.A_WAKE] * u_r / a[scalar.A_DIAMETER])
-    c = thrust / a[scalar.A_TGAIN]
+    kt0 = a[A_KT0]
+    b = a[A_KTSLOPE] * (a[A_WAKE] * u_r / a[A_DIAMETER])
+    c = thrust / a[A_TGAIN]
     if c > 0.0:
         n = (-b + math.sqrt(b * b + 4.0 * kt0 * c)) / (2.0 * kt0)
     elif c < 0.0:
         n = -math.sqrt(-c / kt0)
     else:
         n = 0.0
-    return n / scalar.RPM_TO_RPS
+    return n / RPM_TO_RPS
 
 
 def water_velocity(state: tuple, v_north: float, v_east: float) -> tuple:
     """Return ``(u_r, v_r, w_r)`` [m/s]: the body velocity through a horizontal current."""
-    rot = scalar.rotation(state[3], state[4], state[5])
-    u_c, v_c, w_c, _, _, _ = scalar.body_current(rot, state[9], state[10], state[11],
-                                                 v_north, v_east, 0.0, 0.0)
+    rot = rotation(state[3], state[4], state[5])
+    u_c, v_c, w_c, _, _, _ = body_current(rot, state[9], state[10], state[11], v_north,
+                                          v_east, 0.0, 0.0)
     return state[6] - u_c, state[7] - v_c, state[8] - w_c
+
+
+def allocation_values(state, tau_u: float, tau_q: float, tau_r: float, a,
+                      v_north: float, v_east: float) -> tuple:
+    """Return the fields of :class:`SixDofAllocation` as a plain tuple (numba compiles it)."""
+    u_r, v_r, w_r = water_velocity(state, v_north, v_east)
+    q_r = fin_speed_squared(u_r, v_r + a[A_XRUDDER] * state[11])
+    q_s = fin_speed_squared(u_r, w_r - a[A_XSTERN] * state[10])
+    rudder, rudder_saturated = _fin(float(tau_r), a[A_NUUDR], q_r, a[A_RMAX])
+    stern, stern_saturated = _fin(float(tau_q), a[A_MUUDS], q_s, a[A_SMAX])
+    drag = (abs(a[A_YUUDR]) * abs(q_r) * rudder * rudder
+            + abs(a[A_ZUUDS]) * abs(q_s) * stern * stern)
+    wanted = _rpm((float(tau_u) + drag) / a[A_DEDUCTION], u_r, a)
+    rpm = clip(wanted, a[A_NMAX]) if math.isfinite(wanted) else 0.0
+    thrust, _ = propeller(rpm, u_r, a)
+    return (rpm, rudder, stern, a[A_DEDUCTION] * thrust - drag, a[A_MUUDS] * q_s * stern,
+            a[A_NUUDR] * q_r * rudder, rpm != wanted, rudder_saturated, stern_saturated)
 
 
 def allocate_sixdof(state: tuple, tau_u: float, tau_q: float, tau_r: float, a,
@@ -97,19 +122,10 @@ def allocate_sixdof(state: tuple, tau_u: float, tau_q: float, tau_r: float, a,
         The declared current [m/s] the inversion assumes (0: still water).
 
     """
-    u_r, v_r, w_r = water_velocity(state, v_north, v_east)
-    q_r = scalar.fin_speed_squared(u_r, v_r + a[scalar.A_XRUDDER] * state[11])
-    q_s = scalar.fin_speed_squared(u_r, w_r - a[scalar.A_XSTERN] * state[10])
-    rudder, rudder_saturated = _fin(float(tau_r), a[scalar.A_NUUDR], q_r, a[scalar.A_RMAX])
-    stern, stern_saturated = _fin(float(tau_q), a[scalar.A_MUUDS], q_s, a[scalar.A_SMAX])
-    drag = (abs(a[scalar.A_YUUDR]) * abs(q_r) * rudder * rudder
-            + abs(a[scalar.A_ZUUDS]) * abs(q_s) * stern * stern)
-    wanted = _rpm((float(tau_u) + drag) / a[scalar.A_DEDUCTION], u_r, a)
-    rpm = scalar.clip(wanted, a[scalar.A_NMAX]) if math.isfinite(wanted) else 0.0
-    thrust, _ = scalar.propeller(rpm, u_r, a)
-    return SixDofAllocation(rpm, rudder, stern, a[scalar.A_DEDUCTION] * thrust - drag,
-                            a[scalar.A_MUUDS] * q_s * stern, a[scalar.A_NUUDR] * q_r * rudder,
-                            rpm != wanted, rudder_saturated, stern_saturated)
+    return SixDofAllocation(*allocation_values(state, tau_u, tau_q, tau_r, a, v_north, v_east))
 
 
-__all__ = ['allocate_sixdof', 'SixDofAllocation', 'water_velocity']
+#: The functions :mod:`~auv_smc_ros.core.simulation.compiled` compiles.
+COMPILED = ('_fin', '_rpm', 'water_velocity', 'allocation_values')
+
+__all__ = ['allocate_sixdof', 'allocation_values', 'SixDofAllocation', 'water_velocity']

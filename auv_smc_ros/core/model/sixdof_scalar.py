@@ -379,8 +379,26 @@ def actuated_rk4_step(s: tuple, command: tuple, dt: float, c, a, v_north: float,
     return _stage15(s, sixth, total)
 
 
+def horizontal(s) -> tuple:
+    """
+    Return the 3-DOF state ``(x, y, psi, u_h, v_h, r_h)`` the paper's horizontal laws read.
+
+    The ground velocity in {n} projected on the horizontal and rotated into the heading frame,
+    and ``r_h = psi_dot`` (:func:`~auv_smc_ros.core.model.sixdof.horizontal_state`).
+    """
+    rot = rotation(s[3], s[4], s[5])
+    u, v, w, q, r = s[6], s[7], s[8], s[10], s[11]
+    x_dot = rot[0] * u + rot[1] * v + rot[2] * w
+    y_dot = rot[3] * u + rot[4] * v + rot[5] * w
+    cpsi, spsi = math.cos(s[5]), math.sin(s[5])
+    phi = s[3]
+    psi_dot = (math.sin(phi) * q + math.cos(phi) * r) / math.cos(s[4])
+    return (s[0], s[1], s[5], cpsi * x_dot + spsi * y_dot, -spsi * x_dot + cpsi * y_dot,
+            psi_dot)
+
+
 #: The functions a compiled batch would compile (as :mod:`~auv_smc_ros.core.model.scalar_plant`).
 COMPILED = ('rotation', 'body_current', 'rigid_body_forces', 'added_mass_forces',
             'damping_forces', 'restoring_forces', 'generalized_forces', 'solve_mass', 'rates',
             '_stage', 'rk4_step', 'clip', 'propeller', 'fin_speed_squared', 'actuator_wrench',
-            'actuator_rates', 'actuated_rates', '_stage15', 'actuated_rk4_step')
+            'actuator_rates', 'actuated_rates', '_stage15', 'actuated_rk4_step', 'horizontal')

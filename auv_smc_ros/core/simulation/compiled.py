@@ -47,7 +47,10 @@ KERNEL_ENV = 'AUV_SMC_KERNEL'
 
 #: The modules compiled, lowest first (each may call the ones before it).
 SOURCES = ('auv_smc_ros.core.control.scalar_laws', 'auv_smc_ros.core.model.scalar_plant',
-           'auv_smc_ros.core.guidance.sigma_rule', 'auv_smc_ros.core.simulation.batch_kernel')
+           'auv_smc_ros.core.guidance.sigma_rule', 'auv_smc_ros.core.simulation.batch_kernel',
+           'auv_smc_ros.core.model.sixdof_scalar', 'auv_smc_ros.core.model.sixdof_allocation',
+           'auv_smc_ros.core.guidance.depth_scalar', 'auv_smc_ros.core.control.diving_scalar',
+           'auv_smc_ros.core.simulation.sixdof_kernel')
 
 
 class Kernel(enum.Enum):
