@@ -19,6 +19,9 @@ by subject; each module's docstring says what its items measure, against what, a
 ``scale`` (``scale.py``)
     the compiled batch against a compiled reference (``compiled_reference.py``), compiling,
     the campaign on two workers against one, its memory, the 100 000-run estimate.
+``sixdof`` (``sixdof.py``)
+    the 6-DOF batch (issue 21), compiled and its fallback, beside the 3-DOF batch compiled and
+    numpy, side by side in one process.
 ``lockstep`` (``lockstep.py``)
     steps per second through the nodes, with and without recording, against a raw rclpy round
     trip.
@@ -64,10 +67,11 @@ from realtime import bench_realtime
 from realtime_load import bench_realtime_load
 from recorder import bench_recorder
 from scale import bench_scale
+from sixdof import bench_sixdof
 
 #: The items in the order they run.
-ITEMS = ('law', 'current', 'offline', 'batch', 'scale', 'lockstep', 'realtime', 'allocator',
-         'load', 'recorder', 'realtime_load')
+ITEMS = ('law', 'current', 'offline', 'batch', 'scale', 'sixdof', 'lockstep', 'realtime',
+         'allocator', 'load', 'recorder', 'realtime_load')
 #: Default output file.
 DEFAULT_OUT = Path('bench') / 'results.json'
 
@@ -164,7 +168,7 @@ def _profiled(directory: Optional[str], name: str):
 
 
 BENCHES = {'law': bench_law, 'current': bench_current, 'offline': bench_offline,
-           'scale': bench_scale,
+           'scale': bench_scale, 'sixdof': bench_sixdof,
            'lockstep': bench_lockstep,
            'realtime': bench_realtime, 'allocator': bench_allocator, 'load': bench_load,
            'recorder': bench_recorder, 'realtime_load': bench_realtime_load}

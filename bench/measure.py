@@ -1,10 +1,10 @@
 """
 What every benchmark item shares: the sizes, the table's rows, timed calls, a JSON subprocess.
 
-The items (``law.py``, ``batch.py``, ``scale.py``, ``lockstep.py``, ``realtime.py``,
-``allocator.py``, ``load.py``, ``recorder.py``, ``realtime_load.py``) return their rows as
-:class:`Figure` and read how much work to do from :class:`Sizes`; ``bench.py`` runs them and
-prints the table.
+The items (``law.py``, ``batch.py``, ``scale.py``, ``sixdof.py``, ``lockstep.py``,
+``realtime.py``, ``allocator.py``, ``load.py``, ``recorder.py``, ``realtime_load.py``) return
+their rows as :class:`Figure` and read how much work to do from :class:`Sizes`; ``bench.py``
+runs them and prints the table.
 """
 
 from dataclasses import dataclass, fields
@@ -63,6 +63,13 @@ class Sizes:
     realtime_load_stops: int = 50          #: SIGTERM stops in all (split over the factors)
     realtime_load_factors: tuple = (1.0, 2.0)
     realtime_load_hogs: int = 2            #: busy-loop processes beside the stack
+    sixdof_n: int = 64                     #: vehicles of the 6-DOF compiled batch
+    sixdof_seconds: float = 60.0           #: its simulated time of each mission [s]
+    sixdof_fallback_n: int = 2             #: vehicles of the 6-DOF fallback (single loops)
+    sixdof_fallback_seconds: float = 20.0  #: its simulated time [s]
+    sixdof_planar_n: int = 1000            #: vehicles of the 3-DOF batch beside them
+    sixdof_planar_steps: int = 1000        #: its control steps (1 ms)
+    sixdof_rounds: int = 3                 #: alternating rounds (the best of each)
 
     @classmethod
     def quick(cls) -> 'Sizes':
@@ -78,7 +85,9 @@ class Sizes:
                    load_vehicles=(1, 5, 10, 20),
                    load_seconds=5.0, recorder_messages=20000,
                    recorder_live_messages=5000, realtime_load_goals=4,
-                   realtime_load_stops=6)
+                   realtime_load_stops=6, sixdof_n=16, sixdof_seconds=20.0,
+                   sixdof_fallback_n=1, sixdof_fallback_seconds=5.0, sixdof_planar_n=200,
+                   sixdof_rounds=1)
 
 
 @dataclass

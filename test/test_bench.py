@@ -97,6 +97,29 @@ def test_scale_item_compares_the_compiled_batch_with_the_compiled_reference():
         1e10 / details['campaign_2_workers']['vehicle_steps_per_s'])
 
 
+def test_sixdof_item_measures_both_plants_and_both_backends():
+    pytest.importorskip('numba')
+    sizes = dataclasses.replace(TINY, sixdof_n=2, sixdof_seconds=0.5, sixdof_fallback_n=1,
+                                sixdof_fallback_seconds=0.3, sixdof_planar_n=3,
+                                sixdof_planar_steps=20, sixdof_rounds=1)
+    results = bench.run_bench(['sixdof'], sizes=sizes)
+    _check_rows(results, ['sixdof'])
+    details = results['details']['sixdof']
+    rows = {row['name']: row for row in results['figures']}
+    planar = rows['3-DOF batch compiled N=3 (1 thread)']
+    assert planar['value'] == details['3dof_compiled']['vehicle_steps_per_s']
+    numpy_rate = rows['3-DOF batch numpy N=3']['value']
+    for name in ('ros_3d', 'remus_dive_survey'):
+        assert details[f'{name}_compiled']['backend'] == 'compiled'
+        assert details[f'{name}_fallback']['backend'] == 'fallback'
+        assert details[f'{name}_compiled']['steps'] > 0
+    sixdof = [row for row in results['figures'] if row['name'].startswith('6-DOF')]
+    assert len(sixdof) == 4
+    for row in sixdof:
+        expected = planar['value'] if 'compiled' in row['name'] else numpy_rate
+        assert row['reference'] == expected and row['value'] > 0
+
+
 def test_ros_items_json_and_ratios():
     results = bench.run_bench(['lockstep', 'realtime', 'recorder'], sizes=TINY)
     _check_rows(results, ['lockstep', 'realtime', 'recorder'])

@@ -205,8 +205,8 @@ def test_simulate_plant_6dof_writes_the_depth_metrics_and_columns(tmp_path, caps
     (['mission', '--scenario', 'ros_3d', '--duration', '1'],
      'mission: error: scenario ros_3d: plant 6dof is flown offline only'),
     (['campaign', '--scenario', 'ros_3d', '--runs', '1', '--quiet'],
-     'campaign: error: scenario ros_3d: plant 6dof is flown offline only for now (simulate); '
-     'a campaign (the batch) flies the 3-DOF plant'),
+     'campaign: error: plant 6dof (ros_3d): the disturbance cases case1, case2, case3 are not '
+     'modelled on it (--disturbances none; a current is)'),
     (['simulate', '--scenario', 'ros_3d', '--plant', '3dof'],
      'simulate: error: invalid option: mission.waypoints give depths ([x, y, z]): they need '
      'plant: 6dof'),
@@ -214,8 +214,8 @@ def test_simulate_plant_6dof_writes_the_depth_metrics_and_columns(tmp_path, caps
      'simulate: error: invalid option: plant 6dof: the navigation model'),
 ])
 def test_what_does_not_fly_6dof_refuses_it_in_one_line(argv, expected, tmp_path, capsys):
-    # Exit status 2 and one line: the nodes, the batch, a 3-D mission on the 3-DOF plant, and
-    # what the 6-DOF loop does not simulate.
+    # Exit status 2 and one line: the nodes, a 6-DOF campaign with the paper's disturbance
+    # cases, a 3-D mission on the 3-DOF plant, and what the 6-DOF loop does not simulate.
     from auv_smc_ros.commands import main
     if argv[0] == 'campaign':
         argv = argv + ['--out', str(tmp_path / 'campaign')]

@@ -14,6 +14,12 @@ finished chunks stream back in any order and are stored under their (cell, chunk
 interrupted campaign resumes where it stopped. Each run's numbers depend only on its seed and its
 cell: not on the runner, the number of workers, the chunking or the order, bit for bit.
 
+On the 6-DOF plant (scenarios with ``plant: 6dof``, or ``plant`` of :class:`CampaignConfig`,
+issue 21) the runs of a chunk go through the 6-DOF batch
+(:mod:`~auv_smc_ros.core.simulation.sixdof_batch`: the compiled kernel, or the single-vehicle
+loop), and each run's depth figures go beside its success
+(:mod:`~auv_smc_ros.analysis.campaign_depth`, the issue's targets judged in the report).
+
 Per cell the report gives the success rate (fraction of runs with ``reached``) and the median
 and worst (largest) time to the final ball [s], final distance [m], chattering (total variation
 of tau_u [N] and tau_r [N m]) and control energy [N^2 s], plus the compute time. A run that
@@ -61,7 +67,9 @@ from auv_smc_ros.analysis.campaign_store import DirectoryStore, MemoryStore
 from auv_smc_ros.analysis.executors import DaskRunner, PoolRunner, SerialRunner
 from auv_smc_ros.analysis.run_table import concat_tables, RunTable, table_from_metrics
 from auv_smc_ros.core.model.mismatch import PlantMismatch
+from auv_smc_ros.core.model.sixdof import PlantKind
 from auv_smc_ros.core.scenario import Scenario, scenario_to_mapping
+from auv_smc_ros.core.scenario.depth_batch import sixdof_seed_metrics
 from auv_smc_ros.core.simulation.batch import simulate_scenario_seeds, simulate_scenarios
 import numpy as np
 
@@ -105,6 +113,13 @@ def _batch_metrics(scenario: Scenario, seeds: Sequence[int], first_seed: int,
                    kernel: str) -> List[dict]:
     """Return the metrics of the runs ``seeds`` of ``scenario``, run in one batch."""
     variation = scenario.current_variation
+    if scenario.plant_kind is PlantKind.SIX_DOF:
+        # The 6-DOF batch (its own kernel; a varying current runs the single-vehicle loop).
+        if variation is None:
+            return sixdof_seed_metrics(scenario, list(seeds), kernel=kernel, threads=1)
+        return [sixdof_seed_metrics(scenario.with_overrides(current_variation=replace(
+            variation, seed=variation.seed + int(s) - first_seed)), [int(s)], kernel)[0]
+            for s in seeds]
     if variation is None:
         metrics = simulate_scenario_seeds(scenario, list(seeds), kernel=kernel,
                                           threads=1).metrics

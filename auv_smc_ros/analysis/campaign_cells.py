@@ -27,6 +27,7 @@ from auv_smc_ros.core.estimation.navigation import NavigationLevel
 from auv_smc_ros.core.model.currents import CurrentModel, GaussMarkov
 from auv_smc_ros.core.model.disturbances import DisturbanceCase, make_disturbance
 from auv_smc_ros.core.model.mismatch import PlantMismatch
+from auv_smc_ros.core.model.sixdof import PlantKind
 from auv_smc_ros.core.resources import check_memory, ResourceLimitError
 from auv_smc_ros.core.scenario import Scenario
 from auv_smc_ros.core.simulation.compiled import available as compiled_available, Kernel
@@ -35,7 +36,8 @@ import numpy as np
 #: Scenarios of ``--mission``.
 MISSIONS = {'dp': ('paper_dp',), 'waypoints': ('paper_waypoints',),
             'both': ('paper_dp', 'paper_waypoints'),
-            'ros': ('ros_dp', 'ros_waypoints')}     # 100 Hz, physical currents, observer
+            'ros': ('ros_dp', 'ros_waypoints'),     # 100 Hz, physical currents, observer
+            'depth': ('ros_3d', 'remus_dive_survey')}   # the 6-DOF missions (issue 21)
 #: Largest number of vehicles in one batch. The numpy batch's cost per vehicle-step falls with
 #: the batch size up to about a thousand vehicles (the per-step overhead of the array calls is
 #: shared); a chunk is then a few seconds to a minute of work: fine-grained enough to spread
@@ -132,6 +134,12 @@ class CampaignConfig:
         compile), ``compiled`` (an error without numba) or ``numpy``. Each worker runs it on
         one thread (``--workers`` is the number of cores used). The results agree within the
         documented tolerance (core/simulation/batch_kernel.py) and are not part of the fingerprint.
+        On the 6-DOF plant: the kernel of core/simulation/sixdof_kernel.py, or (numpy, or a
+        feature it does not compile) the single-vehicle loop.
+    plant : str, optional
+        Override of the scenarios' plant: ``3dof`` or ``6dof`` (the 6-DOF REMUS with the
+        diving law, issue 21; planar way-points at the scenario's ``depth.planar_depth``; only
+        the disturbance case ``none``).
 
     """
 
@@ -161,6 +169,7 @@ class CampaignConfig:
     scheduler: Optional[str] = None
     executor: Executor = Executor.AUTO
     kernel: Optional[str] = None
+    plant: Optional[str] = None
 
     def __post_init__(self) -> None:
         """Validate counts and store tuples."""
@@ -174,12 +183,8 @@ class CampaignConfig:
                                 'without it')
         object.__setattr__(self, 'kernel', kernel.value)
         object.__setattr__(self, 'scenarios', tuple(self.scenarios))
-        for scenario in self.scenarios:
-            try:
-                scenario.planar_only('a campaign (the batch)')
-            except ConfigError as err:
-                raise CampaignError(str(err)) from None
         object.__setattr__(self, 'cases', tuple(DisturbanceCase.parse(c) for c in self.cases))
+        self._check_plant()
         if not self.scenarios or not self.cases:
             raise CampaignError('a campaign needs at least one scenario and one case')
         for name in ('runs', 'workers', 'chunk'):
@@ -243,6 +248,21 @@ class CampaignConfig:
                 raise CampaignError('executor pool cannot use a scheduler (it runs on this '
                                     'machine)')
 
+    def _check_plant(self) -> None:
+        """Check ``plant`` and that a 6-DOF scenario runs without the paper's disturbances."""
+        if self.plant is not None:
+            try:
+                object.__setattr__(self, 'plant', PlantKind.parse(self.plant).value)
+            except ConfigError as err:
+                raise CampaignError(str(err)) from None
+        sixdof = [s.name for s in self.scenarios if (self.plant or s.plant_kind.value)
+                  == PlantKind.SIX_DOF.value]
+        cases = [c.value for c in self.cases if c is not DisturbanceCase.NONE]
+        if sixdof and cases:
+            raise CampaignError(f'plant 6dof ({", ".join(sixdof)}): the disturbance cases '
+                                f'{", ".join(cases)} are not modelled on it (--disturbances '
+                                'none; a current is)')
+
     def scenario_for(self, scenario: Scenario, case: DisturbanceCase,
                      cell: Optional[CurrentCell] = None,
                      navigation: Optional[str] = None,
@@ -287,6 +307,8 @@ class CampaignConfig:
             changes['infeasible'] = self.infeasible
         if plant_mismatch is not None:
             changes['plant_mismatch'] = plant_mismatch
+        if self.plant is not None:
+            changes['plant_kind'] = self.plant
         try:
             limits = {name: getattr(self, name) for name in LIMIT_NAMES
                       if getattr(self, name) is not None}

@@ -16,6 +16,7 @@ import sys
 import time
 from typing import List, Optional, Sequence
 
+from auv_smc_ros.analysis.campaign_depth import depth_table
 from auv_smc_ros.analysis.campaign_mismatch import batch_kernel, mismatch_table
 from auv_smc_ros.analysis.campaign_results import (CampaignResult, CaseResult, json_clean,
                                                    SUMMARY_METRICS)
@@ -52,7 +53,7 @@ def report_data(result: CampaignResult) -> dict:
                              'final_radius': s.mission.final_radius,
                              'actuator_limits': s.limits.as_parameters(),
                              'navigation': s.navigation.as_mapping(),
-                             'actuators': s.actuators.value}
+                             'actuators': s.actuators.value, 'plant': s.plant_kind.value}
                       for name, s in scenarios.items()},
     }
     cases = [dict(c.labels, compute_time_s=c.compute_time, **c.summary) for c in result.cases]
@@ -116,6 +117,7 @@ def report_markdown(result: CampaignResult) -> str:
                      + f' | {c.compute_time:.1f} |')
     lines += cross_track_table(result.cases)
     lines += navigation_table(result.cases)
+    lines += depth_table(result.cases)
     if cfg.plant_mismatch:
         lines += mismatch_table(result.cases, {cell.label: batch_kernel(cell.scenario,
                                                                         cfg.kernel)

@@ -14,6 +14,7 @@ import math
 from typing import List, Mapping, Sequence, Tuple
 
 from auv_smc_ros.analysis.campaign_cells import CampaignConfig
+from auv_smc_ros.analysis.campaign_depth import depth_summary
 from auv_smc_ros.analysis.campaign_mismatch import mismatch_summary
 from auv_smc_ros.analysis.campaign_store import ChunkKey
 from auv_smc_ros.analysis.current_sweep import cross_track_summary_flat
@@ -114,7 +115,9 @@ def summarize_table(table: RunTable) -> dict:
 
     Plus the cross-track figures of :func:`~auv_smc_ros.analysis.current_sweep.
     cross_track_summary_flat` when the runs have legs, the navigation figures and the plant
-    mismatch figures (:func:`~auv_smc_ros.analysis.campaign_mismatch.mismatch_summary`).
+    mismatch figures (:func:`~auv_smc_ros.analysis.campaign_mismatch.mismatch_summary`) and on
+    the 6-DOF plant the depth figures (:func:`~auv_smc_ros.analysis.campaign_depth.
+    depth_summary`).
     """
     values = {name: np.array(table[name], dtype=float) for name in SUMMARY_METRICS}
     values['time_to_ball'] = np.where(np.isnan(values['time_to_ball']), math.inf,
@@ -124,6 +127,7 @@ def summarize_table(table: RunTable) -> dict:
                                             table['cross_track_max_counts']))
     summary.update(navigation_summary(table))
     summary.update(mismatch_summary(table))
+    summary.update(depth_summary(table))
     return summary
 
 

@@ -41,6 +41,13 @@ RATIOS = ('tv_ratio_u', 'tv_ratio_r', 'energy_ratio', 'peak_ratio_u', 'peak_rati
 #: metrics dict) without a family, and when a table written before them is read.
 MISMATCH = ('mismatch_tv_ratio_u', 'mismatch_tv_ratio_r', 'mismatch_energy_ratio',
             'nominal_reached')
+#: The depth figures of a 6-DOF run (issue 21, :mod:`~auv_smc_ros.core.simulation.sixdof_metrics`):
+#: depth error RMS on level legs [m], overshoot at level-off [m], largest |pitch| and |roll|
+#: [deg], the share of instants the pitch moment (stern planes) saturated, the least depth after
+#: the dive [m]; NaN (absent from a metrics dict) on the 3-DOF plant or when not defined (no
+#: level leg, no level-off), and in tables written before them.
+DEPTH = ('depth_rms_level', 'level_off_overshoot', 'max_abs_pitch_deg', 'max_abs_roll_deg',
+         'pitch_saturated_fraction', 'shallowest_after_dive')
 #: Float columns, always present.
 FLOATS = ('final_distance', 'final_speed', 'max_abs_tau_u', 'max_abs_tau_r', 'tv_tau_u',
           'tv_tau_r', 'control_energy', 'duration', 'hold_fraction')
@@ -50,11 +57,12 @@ FLAGS = ('reached', 'goal_failed', 'held', 'visited', 'reached_held')
 LISTS = {'switch_times': np.float64, 'missed_waypoints': np.int64,
          'cross_track_max': np.float64}
 #: Per-run columns in file order.
-RUN_COLUMNS = (('seed',) + FLAGS + OPTIONAL_TIMES + FLOATS + RATIOS + MISMATCH + ('samples',)
-               + tuple(LISTS))
+RUN_COLUMNS = (('seed',) + FLAGS + OPTIONAL_TIMES + FLOATS + RATIOS + MISMATCH + DEPTH
+               + ('samples',) + tuple(LISTS))
 _DTYPES = dict({'seed': np.int64, 'samples': np.int64},
                **{name: np.bool_ for name in FLAGS},
-               **{name: np.float64 for name in OPTIONAL_TIMES + FLOATS + RATIOS + MISMATCH},
+               **{name: np.float64 for name in OPTIONAL_TIMES + FLOATS + RATIOS + MISMATCH
+                  + DEPTH},
                **LISTS,
                **{f'{name}_counts': np.int64 for name in LISTS})
 
@@ -67,12 +75,12 @@ class RunTable:
     ----------
     columns : mapping of str to array_like
         Every name of ``_DTYPES``; a list column ``NAME`` has ``NAME_counts.sum()`` entries;
-        the :data:`MISMATCH` columns may be absent (NaN).
+        the :data:`MISMATCH` and :data:`DEPTH` columns may be absent (NaN).
 
     """
 
     def __init__(self, columns: Mapping[str, np.ndarray]) -> None:
-        missing = sorted(set(_DTYPES) - set(columns) - set(MISMATCH))
+        missing = sorted(set(_DTYPES) - set(columns) - set(MISMATCH) - set(DEPTH))
         if missing:
             raise ConfigError(f'run table: missing column(s) {", ".join(missing)}')
         runs = np.size(columns['seed'])
@@ -134,8 +142,8 @@ class RunTable:
             for name in OPTIONAL_TIMES + RATIOS:
                 value = float(self[name][i])
                 row[name] = None if np.isnan(value) else value
-            row.update({name: float(self[name][i]) for name in MISMATCH
-                        if not np.isnan(self[name][i])})   # only runs of a family have them
+            row.update({name: float(self[name][i]) for name in MISMATCH + DEPTH
+                        if not np.isnan(self[name][i])})   # a family's, a 6-DOF run's
             for name in FLOATS:
                 row[name] = float(self[name][i])
             out.append(row)
@@ -155,7 +163,7 @@ def table_from_metrics(seeds: Sequence[int], metrics: Sequence[Mapping]) -> RunT
         columns[name] = [np.nan if x is None else x for v in values for x in v]
     for name in OPTIONAL_TIMES:
         columns[name] = [np.nan if m[name] is None else float(m[name]) for m in metrics]
-    for name in RATIOS + MISMATCH:
+    for name in RATIOS + MISMATCH + DEPTH:
         columns[name] = [np.nan if m.get(name) is None else float(m[name]) for m in metrics]
     for name in FLOATS:
         columns[name] = [float(m[name]) for m in metrics]
@@ -279,7 +287,7 @@ CSV_HEADER = ('seed,reached,time_to_ball,final_distance,final_speed,tv_tau_u,tv_
               + ','.join(RATIOS) + ',visited,reached_held,' + ','.join(MISMATCH)
               + ',cross_track')
 
-__all__ = ['arrow_table', 'concat_tables', 'CSV_HEADER', 'csv_rows', 'FLAGS', 'FLOATS',
+__all__ = ['arrow_table', 'concat_tables', 'CSV_HEADER', 'csv_rows', 'DEPTH', 'FLAGS', 'FLOATS',
            'LISTS', 'MISMATCH', 'OPTIONAL_TIMES', 'parquet_available', 'ParquetWriter', 'RATIOS',
            'RUN_COLUMNS', 'RunTable', 'table_from_bytes', 'table_from_metrics',
            'table_to_bytes']

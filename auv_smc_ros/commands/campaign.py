@@ -33,7 +33,8 @@ def _cases(text: str) -> Tuple[DisturbanceCase, ...]:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of ``campaign``."""
     parser.add_argument('--mission', choices=sorted(MISSIONS), default='both',
-                        help='paper_dp, paper_waypoints, both or ros (the ros_* pair)')
+                        help='paper_dp, paper_waypoints, both, ros (the ros_* pair) or depth '
+                             '(ros_3d and remus_dive_survey, 6-DOF)')
     parser.add_argument('--scenario', metavar='NAME_OR_PATH',
                         help='one scenario instead of --mission')
     parser.add_argument('--runs', type=int, default=500, help='runs per mission and case')
@@ -76,7 +77,7 @@ def config_from_args(args: argparse.Namespace) -> CampaignConfig:
                           plant_mismatch=args.plant_mismatch,
                           workers=args.workers, chunk=args.chunk,
                           scheduler=args.scheduler or os.environ.get(SCHEDULER_ENV) or None,
-                          executor=args.executor, kernel=args.kernel)
+                          executor=args.executor, kernel=args.kernel, plant=args.plant)
 
 
 def main(args: argparse.Namespace) -> int:

@@ -134,7 +134,11 @@ def add_mismatch_arguments(parser: argparse.ArgumentParser, several: bool = Fals
 
 
 def add_plant_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the plant options of ``campaign``: limits, navigation levels, actuators, families."""
+    """Add the plant options of ``campaign``: plant, limits, navigation, actuators, families."""
+    parser.add_argument('--plant', choices=[k.value for k in PlantKind],
+                        help="override the scenarios' plant: 3dof, or 6dof (the 6-DOF REMUS "
+                             'with the diving law, [x, y] way-points at depth.planar_depth; '
+                             'with --disturbances none); --mission depth: the 6-DOF missions')
     add_limit_arguments(parser)
     add_navigation_levels_arguments(parser)
     add_actuator_arguments(parser)

@@ -239,6 +239,7 @@ def simulate_scenario_seeds(scenario, seeds: Sequence[int], record: bool = False
     Vehicle ``i`` is ``scenario.with_overrides(seed=seeds[i]).true_vehicle()``, exactly the
     plant of the single run for that seed (with the scenario's physical current, if any).
     """
+    scenario.planar_only('the 3-DOF batch (the 6-DOF one: core/scenario/depth_batch.py)')
     vehicles = [scenario.with_overrides(seed=int(s)).true_vehicle() for s in seeds]
     plant = scenario.plant()
     if disturbance is None:
