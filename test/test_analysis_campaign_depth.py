@@ -4,10 +4,12 @@ A campaign on the 6-DOF plant (issue 21): the 6-DOF batch per chunk, the depth f
 * the runs of a 6-DOF cell are the batch's (and so ``simulate_sixdof``'s) runs of the same
   seeds, whatever the chunking; their depth figures are in the run table and the summary;
 * the report judges the issue's targets per cell and names the seeds;
-* ``plant: 6dof`` flies a planar mission at its planar depth; the paper's disturbance cases are
-  refused on the 6-DOF plant in one line.
+* ``plant: 6dof`` flies a planar mission at its planar depth; a varying current flies each run's
+  own Gauss-Markov seed; the paper's disturbance cases are refused on the 6-DOF plant in one
+  line.
 """
 
+from dataclasses import replace
 import math
 
 from auv_smc_ros.analysis.campaign import run_campaign
@@ -17,6 +19,7 @@ from auv_smc_ros.analysis.campaign_report import report_markdown
 from auv_smc_ros.analysis.run_table import DEPTH, table_from_metrics
 from auv_smc_ros.core.scenario import load_scenario
 from auv_smc_ros.core.scenario.depth_batch import sixdof_seed_metrics
+from auv_smc_ros.core.simulation.depth_trajectory import run_metrics
 import pytest
 
 
@@ -85,3 +88,16 @@ def test_the_paper_disturbance_cases_are_refused_on_the_6dof_plant():
     with pytest.raises(CampaignError, match='plant must be one of'):
         CampaignConfig(scenarios=(load_scenario('ros_3d'),), cases=('none',), runs=1,
                        plant='7dof')
+
+
+def test_a_varying_current_runs_the_single_vehicle_loop_with_each_runs_gauss_markov_seed():
+    base = load_scenario('ros_3d')
+    config = CampaignConfig(scenarios=(base,), cases=('none',), runs=2, seed=3, duration=5.0,
+                            current=(0.3, 60.0), current_variation_seed=11)
+    got = run_campaign(config).cases[0].metrics
+    scenario = config.cells()[0].scenario
+    for run, offset in zip(got, (0, 1)):
+        single = scenario.with_overrides(seed=3 + offset, current_variation=replace(
+            scenario.current_variation, seed=11 + offset))
+        assert run['max_abs_pitch_deg'] == run_metrics(single.run())['max_abs_pitch_deg']
+    assert got[0]['max_abs_pitch_deg'] != got[1]['max_abs_pitch_deg']
