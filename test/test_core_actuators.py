@@ -195,7 +195,8 @@ def test_simulate_and_batch_agree_bit_for_bit_with_actuators():
                            scenario.initial_state, scenario.duration, scenario.control_period,
                            scenario.integration_step, record=True, currents=plant.current,
                            actuators=scenario.remus,
-                           declared_current=scenario.declared_current())
+                           declared_current=scenario.declared_current(),
+                           adaptation=scenario.adaptation_config())
     for i, seed in enumerate((0, 1)):
         single = scenario.with_overrides(seed=seed).run()
         np.testing.assert_array_equal(batch.state[:, i], single.state)

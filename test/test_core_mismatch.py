@@ -152,7 +152,8 @@ def test_off_is_the_plant_and_the_run_of_before():
                           scenario.duration, scenario.control_period, scenario.integration_step,
                           limits=scenario.limits, navigation=scenario.navigation,
                           run_seed=scenario.seed, actuators=scenario.remus,
-                          declared_current=scenario.declared_current())
+                          declared_current=scenario.declared_current(),
+                          adaptation=scenario.adaptation_config())
         after = scenario.run()
         assert np.array_equal(before.table(), after.table())
     # ... and its file mapping has no plant_mismatch key (run logs, fingerprints unchanged).

@@ -23,6 +23,7 @@ from auv_smc_ros.core.control.command import LIMIT_NAMES
 from auv_smc_ros.core.control.config import ControllerType
 from auv_smc_ros.core.control.tuning import Tuning
 from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.estimation.adaptation import Adaptation
 from auv_smc_ros.core.estimation.navigation import NavigationLevel
 from auv_smc_ros.core.model.currents import CurrentModel, GaussMarkov
 from auv_smc_ros.core.model.disturbances import DisturbanceCase, make_disturbance
@@ -113,6 +114,8 @@ class CampaignConfig:
     tuning : str, optional
         Override of the scenarios' ``tuning`` (``none`` or ``navigation``: the design chosen
         against each cell's navigation accuracy).
+    adaptation : str, optional
+        Override of the scenarios' ``adaptation`` (auto, on, off: online adaptation).
     plant_mismatch : tuple of str
         Plant mismatch families as a campaign dimension (labelled ``plant_mismatch``): every
         cell runs with each family's true plant (run i: the family's draw for seed + i, with
@@ -156,6 +159,7 @@ class CampaignConfig:
     tuning: Optional[str] = None
     infeasible: Optional[str] = None
     plant_mismatch: Tuple[str, ...] = ()
+    adaptation: Optional[str] = None
     workers: int = 1
     chunk: int = DEFAULT_CHUNK
     scheduler: Optional[str] = None
@@ -218,6 +222,8 @@ class CampaignConfig:
             raise CampaignError('give either a navigation level or navigation levels, not both')
         if self.tuning is not None:
             Tuning.parse(self.tuning)
+        if self.adaptation is not None:
+            Adaptation.parse(self.adaptation)
         try:
             object.__setattr__(self, 'controllers',
                                tuple(ControllerType(str(c)).value for c in self.controllers))
@@ -287,6 +293,8 @@ class CampaignConfig:
             changes['infeasible'] = self.infeasible
         if plant_mismatch is not None:
             changes['plant_mismatch'] = plant_mismatch
+        if self.adaptation is not None:
+            changes['adaptation'] = self.adaptation
         try:
             limits = {name: getattr(self, name) for name in LIMIT_NAMES
                       if getattr(self, name) is not None}

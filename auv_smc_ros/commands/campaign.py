@@ -73,7 +73,7 @@ def config_from_args(args: argparse.Namespace) -> CampaignConfig:
                           max_yaw_torque=args.max_yaw_torque,
                           navigation_levels=args.navigation or (), tuning=args.tuning,
                           actuators=args.actuators, infeasible=args.infeasible,
-                          plant_mismatch=args.plant_mismatch,
+                          plant_mismatch=args.plant_mismatch, adaptation=args.adaptation,
                           workers=args.workers, chunk=args.chunk,
                           scheduler=args.scheduler or os.environ.get(SCHEDULER_ENV) or None,
                           executor=args.executor, kernel=args.kernel)

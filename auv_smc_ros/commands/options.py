@@ -14,6 +14,7 @@ from auv_smc_ros.core.control.command import ActuatorLimits, LIMIT_NAMES
 from auv_smc_ros.core.control.config import FbarForm
 from auv_smc_ros.core.control.tuning import Tuning
 from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.estimation.adaptation import Adaptation
 from auv_smc_ros.core.estimation.navigation import navigation_preset, NavigationLevel
 from auv_smc_ros.core.guidance.feasibility import InfeasiblePolicy
 from auv_smc_ros.core.model.actuators import ActuatorKind
@@ -133,12 +134,22 @@ def add_mismatch_arguments(parser: argparse.ArgumentParser, several: bool = Fals
                             help=f'{what} (default: as in the scenario, none)')
 
 
+def add_adaptation_argument(parser: argparse.ArgumentParser) -> None:
+    """Option ``--adaptation auto|on|off`` (online adaptation, docs/usage.md)."""
+    parser.add_argument('--adaptation', choices=[a.value for a in Adaptation],
+                        help="online adaptation: the allocator's rudder and propeller "
+                             "effectiveness estimated in flight, the estimator's innovation "
+                             "gate (default: the scenario's, auto: on with REMUS actuators and "
+                             "with tuning: navigation)")
+
+
 def add_plant_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the plant options of ``campaign``: limits, navigation levels, actuators, families."""
     add_limit_arguments(parser)
     add_navigation_levels_arguments(parser)
     add_actuator_arguments(parser)
     add_mismatch_arguments(parser, several=True)
+    add_adaptation_argument(parser)
 
 
 def add_current_arguments(parser: argparse.ArgumentParser, sweep: bool = False) -> None:
@@ -302,6 +313,8 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
         changes['infeasible'] = args.infeasible
     if getattr(args, 'plant_mismatch', None) is not None:
         changes['plant_mismatch'] = args.plant_mismatch
+    if getattr(args, 'adaptation', None) is not None:
+        changes['adaptation'] = args.adaptation
     if getattr(args, 'actuator_model', None) is not None:
         changes['actuator_model'] = resolve_actuator_model(args.actuator_model, '--actuator-model',
                                                            Path('.'))
@@ -434,7 +447,7 @@ def write_json(path: Path, data: dict) -> None:
 
 
 __all__ = ['add_actuator_arguments', 'add_current_arguments', 'add_limit_arguments',
-           'add_mismatch_arguments', 'add_navigation_levels_arguments', 'add_plant_arguments',
+           'add_adaptation_argument', 'add_mismatch_arguments', 'add_navigation_levels_arguments', 'add_plant_arguments',
            'add_navigation_arguments', 'add_scenario_arguments', 'current_overrides',
            'depth_summary', 'epoch_ns', 'format_summary', 'miss_summary', 'mission_summary',
            'navigation_from_args', 'not_reached', 'limits_from_args', 'scenario_from_args',

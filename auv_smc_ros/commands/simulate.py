@@ -4,8 +4,8 @@ import argparse
 from pathlib import Path
 
 from auv_smc_ros.commands.options import (
-    add_mismatch_arguments, add_scenario_arguments, format_summary, scenario_from_args,
-    write_json)
+    add_adaptation_argument, add_mismatch_arguments, add_scenario_arguments, format_summary,
+    scenario_from_args, write_json)
 from auv_smc_ros.core.errors import warn
 from auv_smc_ros.core.resources import atomic_output
 from auv_smc_ros.core.simulation.depth_trajectory import run_metrics
@@ -18,6 +18,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of ``simulate``."""
     add_scenario_arguments(parser, sixdof=True)
     add_mismatch_arguments(parser)
+    add_adaptation_argument(parser)
     parser.add_argument('--trajectory', type=Path, metavar='FILE.csv',
                         help='write time, x, y, psi, u, v, r, tau_u, tau_r, e, beta, sigma as CSV '
                              '(6dof: and z, phi, theta, w, p, q, tau_q, z_ref, theta_ref, ...)')

@@ -66,6 +66,10 @@ _DESCRIPTIONS = {
     'estimator.current_model': 'estimator: predict with the model of relative motion in the '
                                'current the laws use (their estimate or input); false: still '
                                'water',
+    'estimator.innovation_gate': 'estimator: shorten the time constants of a channel whose '
+                                 'innovations exceed their expected size (online adaptation)',
+    'estimator.innovation_sigma': 'estimator: expected 1-sigma odometry noise of heading '
+                                  '[rad], u, v [m/s], r [rad/s] (the innovation gate)',
     'fbar_form': 'beta-double-dot model: chain (corrected, PAPER_NOTES erratum 1) or paper',
     'current.estimator': 'current estimate when no input is fresh: observer (on the odometry '
                          'and the commands) or none (the paper laws)',

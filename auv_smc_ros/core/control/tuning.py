@@ -149,7 +149,9 @@ def tune_for_navigation(controller: ControllerConfig, mission: Mission,
         waypoint=replace(controller.waypoint, phi=phi),
         lemma1_radius=radius, lemma1_blend=radius,
         estimator=replace(NAVIGATION_ESTIMATOR, position_time=position_time, history=history,
-                          current_model=declared_current is not None, **yaw_times))
+                          current_model=declared_current is not None,
+                          innovation_gate=controller.estimator.innovation_gate,
+                          innovation_sigma=innovation_sigma(navigation), **yaw_times))
     if declared_current is not None:
         tuned = replace(tuned, current=replace(tuned.current,
                                                bandwidth=CURRENT_OBSERVER_BANDWIDTH))
@@ -180,6 +182,18 @@ def yaw_time_constants(navigation: NavigationConfig, period: float) -> dict:
             for name in own}
 
 
+def innovation_sigma(navigation: NavigationConfig) -> tuple:
+    """
+    Return the declared 1-sigma noise of heading [rad], u, v [m/s], r [rad/s] (at least 1e-4).
+
+    What the estimator's innovation gate expects its innovations to be
+    (:mod:`~auv_smc_ros.core.estimation.estimator`).
+    """
+    values = (math.radians(navigation.heading_noise_deg), navigation.velocity_noise,
+              navigation.velocity_noise, math.radians(navigation.yaw_rate_noise_deg))
+    return tuple(max(v, 1e-4) for v in values)
+
+
 def tested_sigma(navigation: NavigationConfig) -> float:
     """Return the declared accuracy per axis of the windowed position the ball test reads [m]."""
     return math.sqrt(navigation.position_drift ** 2
@@ -200,6 +214,7 @@ def ball_margin(navigation: NavigationConfig, acceptance_radius: float) -> float
 
 __all__ = ['ball_margin', 'BALL_MARGIN_CAP', 'BALL_MARGIN_PER_SIGMA', 'BALL_MIN_SIGMAS',
            'BALL_WINDOW_SAMPLES', 'CURRENT_OBSERVER_BANDWIDTH', 'declared_position_sigma',
+           'innovation_sigma',
            'tested_sigma', 'NAVIGATION_ESTIMATOR', 'NAVIGATION_PHI', 'PHI_PER_SIGMA',
            'POSITION_TIME', 'POSITION_TIME_PER_NOISE', 'tune_for_navigation', 'Tuning',
            'YAW_REFERENCE_DENSITY', 'yaw_time_constants']

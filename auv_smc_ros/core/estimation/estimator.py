@@ -24,6 +24,20 @@ estimate that runs at its own rate (issue 15):
   odometry rate and after lost samples), and the bias by ``dt / (T_v T_b) nu`` on u, v, r (a
   second-order observer per velocity channel, critically damped for ``T_b = 4 T_v``).
 
+**Innovation gate** (``innovation_gate``, online adaptation, issue 22): the estimator trusts
+its nominal model for the time constants; on a vehicle that is not that model (a weaker rudder,
+another damping) the prediction runs away between samples and the estimate turns late. So each
+channel keeps the mean square of its innovations over the channel's own time constant,
+``m <- m + K (nu^2 - m)`` (the gain K above), against the variance the innovation should have,
+``s^2`` (``innovation_sigma``: the declared odometry noise of the channel, plus what the
+estimate's own error adds, taken as equal: ``2 sigma^2``). When ``m`` exceeds
+:data:`GATE_RATIO` times it, the channel's time constant is divided by ``m / (GATE_RATIO s^2)``,
+down to :data:`GATE_SHORTEST` of it at most: the larger the innovations against their expected
+size, the more the measurement is trusted over the model; back in the model's envelope
+(``m <= GATE_RATIO s^2``) the design's constants hold again. Position and heading innovations
+are mostly noise and drift: the gate acts on the velocity and yaw-rate channels (u, v, r) and on
+the heading.
+
 The first accepted sample initialises the estimate; before it there is none (the controller
 sends a zero wrench). A prediction that is no longer finite drops the estimate until the next
 sample initialises it again. Everything broadcasts over N vehicles (the batch); a disabled
@@ -48,6 +62,13 @@ import numpy as np
 TIME_CONSTANTS = (('position_time', (0, 1)), ('heading_time', (2,)),
                   ('velocity_time', (3, 4)), ('yaw_rate_time', (5,)))
 NS_PER_S = 1_000_000_000
+#: Innovation gate: a channel's mean square innovation above this many times its expected
+#: variance shortens its time constant ...
+GATE_RATIO = 4.0
+#: ... by at most this factor (the shortest time constant is this fraction of the design's).
+GATE_SHORTEST = 0.1
+#: The channels the gate acts on (heading, u, v, r).
+GATED_COLUMNS = (2, 3, 4, 5)
 
 
 @dataclass(frozen=True)
@@ -72,6 +93,13 @@ class EstimatorConfig:
     current_model : bool
         Predict with the model of relative motion in the current the laws use (their current
         estimate or input) instead of the still-water model (default: still water).
+    innovation_gate : bool
+        Shorten the time constants of a channel whose innovations are large against their
+        expected size (module notes; online adaptation). Off: the constants as given.
+    innovation_sigma : tuple of 4 floats
+        Declared 1-sigma odometry noise of heading [rad], u, v [m/s] and r [rad/s] (what the
+        gate expects the innovations to be; ``tuning: navigation`` sets them from the
+        declared accuracy).
 
     """
 
@@ -83,10 +111,20 @@ class EstimatorConfig:
     bias_time: float = 2.0
     history: float = 1.0
     current_model: bool = False
+    innovation_gate: bool = False
+    innovation_sigma: Tuple[float, float, float, float] = (0.01, 0.02, 0.02, 0.005)
 
     def __post_init__(self) -> None:
         """Validate: time constants finite and > 0, bias time and history >= 0."""
-        for name in ('enabled', 'current_model'):
+        sigma = tuple(self.innovation_sigma) if isinstance(
+            self.innovation_sigma, (list, tuple, np.ndarray)) else ()
+        if len(sigma) != 4 or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                and v > 0 for v in sigma):
+            raise ConfigError('estimator.innovation_sigma must be 4 finite numbers > 0 '
+                              f'(heading, u, v, r), got {self.innovation_sigma!r}')
+        object.__setattr__(self, 'innovation_sigma', tuple(float(v) for v in sigma))
+        for name in ('enabled', 'current_model', 'innovation_gate'):
             value = getattr(self, name)
             if not isinstance(value, (bool, np.bool_)):
                 raise ConfigError(f'estimator.{name} must be true or false, got {value!r}')
@@ -110,7 +148,8 @@ class EstimatorConfig:
         """Return the scenario file's ``estimator`` mapping."""
         return {'enabled': self.enabled, **{name: getattr(self, name) for name in
                                             ESTIMATOR_NUMBERS},
-                'current_model': self.current_model}
+                'current_model': self.current_model, 'innovation_gate': self.innovation_gate,
+                'innovation_sigma': list(self.innovation_sigma)}
 
 
 #: The numeric fields of :class:`EstimatorConfig`.
@@ -156,6 +195,9 @@ class StateEstimator:
         self._history: Deque[Tuple[int, np.ndarray]] = deque()
         self._corrections = np.zeros((self.count, STATE_SIZE))
         self._history_ns = int(round(config.history * NS_PER_S))
+        # Innovation gate: the mean square innovation of each gated channel, and its limit.
+        self._mean_square = np.zeros((self.count, len(GATED_COLUMNS)))
+        self._gate_limit = GATE_RATIO * 2.0 * np.square(np.asarray(config.innovation_sigma))
 
     def reset(self) -> None:
         """Forget everything (an odometry timeout: the next sample initialises again)."""
@@ -263,6 +305,21 @@ class StateEstimator:
                 break
         return best + self._corrections
 
+    def _gated_times(self, innovation: np.ndarray, dt: np.ndarray,
+                     old: np.ndarray) -> np.ndarray:
+        """Return the time constants (N, 6) after the innovation gate (module notes)."""
+        columns = list(GATED_COLUMNS)
+        design = self._times[columns]
+        weight = -np.expm1(-dt[:, None] / design)
+        square = np.square(innovation[:, columns])
+        mean = self._mean_square + weight * (square - self._mean_square)
+        self._mean_square = np.where(old[:, None], mean, self._mean_square)
+        factor = np.clip(self._gate_limit / np.maximum(self._mean_square, 1e-300),
+                         GATE_SHORTEST, 1.0)
+        times = np.broadcast_to(self._times, (self.count, STATE_SIZE)).copy()
+        times[:, columns] = design * factor
+        return times
+
     def correct(self, stamp_ns: int, z: np.ndarray, valid: Optional[np.ndarray] = None) -> None:
         """
         Take one odometry sample ``z`` (N, 6) taken at ``stamp_ns`` (``valid``: which vehicles).
@@ -285,7 +342,10 @@ class StateEstimator:
                 innovation[:, 2] = wrap_angle(innovation[:, 2])
                 dt = (stamp_ns - self._last_sample_ns) * 1e-9
                 dt = np.where(old, np.maximum(dt, 0.0), 0.0)
-                gain = -np.expm1(-dt[:, None] / self._times)
+                times = self._times
+                if self.config.innovation_gate:
+                    times = self._gated_times(innovation, dt, old)
+                gain = -np.expm1(-dt[:, None] / times)
                 step = np.where(old[:, None], gain * innovation, 0.0)
                 self._corrections = self._corrections + step
                 x = self.state + step
@@ -306,4 +366,5 @@ class StateEstimator:
         self.has_sample = self.has_sample | valid
 
 
-__all__ = ['ESTIMATOR_NUMBERS', 'EstimatorConfig', 'StateEstimator', 'TIME_CONSTANTS']
+__all__ = ['ESTIMATOR_NUMBERS', 'EstimatorConfig', 'GATE_RATIO', 'GATE_SHORTEST',
+           'GATED_COLUMNS', 'StateEstimator', 'TIME_CONSTANTS']

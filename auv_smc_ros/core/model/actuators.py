@@ -466,7 +466,8 @@ MIN_FIN_SPEED2 = 0.05 ** 2
 
 
 def allocate(tau_u: ArrayLike, tau_r: ArrayLike, u_r: ArrayLike, v_r: ArrayLike,
-             r: ArrayLike, actuators: RemusActuators) -> Allocation:
+             r: ArrayLike, actuators: RemusActuators,
+             gains=None) -> Allocation:
     """
     Invert the actuator model at the speed through the water: (tau_u, tau_r) -> (n_c, delta_c).
 
@@ -478,19 +479,27 @@ def allocate(tau_u: ArrayLike, tau_r: ArrayLike, u_r: ArrayLike, v_r: ArrayLike,
     act after it (the controller sees them as actuator dynamics). The rudder's sway force is a
     side effect no actuator can cancel. Returns the commands and the wrench they deliver in
     steady state at this speed (the delivered fraction of the allocator's diagnostics).
+    ``gains`` (:class:`~auv_smc_ros.core.estimation.adaptation.ActuatorGains`, the estimated
+    effectiveness): the model's rudder lift times ``gains.rudder_gain``, its thrust times
+    ``gains.thrust_gain``; None: the model as it is.
     """
     sqrt, absolute, where = _ops(u_r)
     prop, rud = actuators.propeller, actuators.rudder
+    rudder_gain = None if gains is None else gains.rudder_gain
     q = fin_speed_squared(u_r, v_r, r, rud)
     flow = absolute(q) > MIN_FIN_SPEED2
     gain = rud.N_uudr * where(flow, q, 1.0)
+    if rudder_gain is not None:
+        gain = rudder_gain * gain
     wanted = where(flow, tau_r / gain, 0.0)
     delta = clip(wanted, rud.max_angle)
     # Saturated: the demanded moment cannot be given (clipped, or no flow for a non-zero one).
     rudder_saturated = (delta != wanted) | (~flow & (tau_r != 0.0)) if np.ndim(flow) else \
         (delta != wanted or (not flow and tau_r != 0.0))
-    x_fin, _, n_fin = rudder_force(delta, u_r, v_r, r, rud)
+    x_fin, _, n_fin = rudder_force(delta, u_r, v_r, r, rud, rudder_gain)
     thrust = (tau_u - x_fin) / (1.0 - prop.thrust_deduction)
+    if gains is not None:
+        thrust = thrust / gains.thrust_gain    # the model's thrust that gives it
     # Forward: kt_0 n^2 + b n - T / (rho D^4) = 0 with b = dK_T/dJ (1 - w) u_r / D (n in rev/s).
     b = prop.kt_slope * ((1.0 - prop.wake_fraction) * u_r / prop.diameter)
     c = thrust / prop.thrust_gain
@@ -500,7 +509,7 @@ def allocate(tau_u: ArrayLike, tau_r: ArrayLike, u_r: ArrayLike, v_r: ArrayLike,
     n_wanted = where(c > 0.0, forward, where(c < 0.0, reverse, 0.0)) / RPM_TO_RPS
     n_cmd = clip(n_wanted, prop.max_rpm)
     rpm_saturated = n_cmd != n_wanted
-    delivered = actuator_wrench(n_cmd, delta, u_r, v_r, r, actuators)
+    delivered = actuator_wrench(n_cmd, delta, u_r, v_r, r, actuators, gains)
     return Allocation(n_cmd, delta, delivered.X, n_fin, rpm_saturated, rudder_saturated)
 
 
@@ -530,10 +539,11 @@ def relative_from_ground(z: np.ndarray, current_ne=None):
 
 
 def allocate_for_state(tau_u: ArrayLike, tau_r: ArrayLike, z: np.ndarray,
-                       actuators: RemusActuators, current_ne=None) -> Allocation:
+                       actuators: RemusActuators, current_ne=None,
+                       gains=None) -> Allocation:
     """:func:`allocate` at the water-relative velocity of :func:`relative_from_ground`."""
     u_r, v_r, r = relative_from_ground(z, current_ne)
-    return allocate(tau_u, tau_r, u_r, v_r, r, actuators)
+    return allocate(tau_u, tau_r, u_r, v_r, r, actuators, gains)
 
 
 def yaw_authority(u_r: ArrayLike, v_r: ArrayLike, r: ArrayLike,

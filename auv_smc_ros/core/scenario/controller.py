@@ -81,14 +81,18 @@ def parse_controller(data: Any, vehicle: VehicleParams, source: str = '<controll
 def _estimator(section: Section) -> EstimatorConfig:
     """Validate the controller's optional ``estimator`` mapping."""
     flags = {}
-    for name in ('enabled', 'current_model'):
+    for name in ('enabled', 'current_model', 'innovation_gate'):
         flags[name] = section.get(name, False)
         if not isinstance(flags[name], bool):
             raise ConfigError(f'{section.source}: {section.name(name)} must be true or false, '
                               f'got {flags[name]!r}')
-    config = EstimatorConfig(flags['enabled'], current_model=flags['current_model'],
-                             **{name: section.number(name, getattr(EstimatorConfig, name))
-                                for name in ESTIMATOR_NUMBERS})
+    sigma = section.get('innovation_sigma', list(EstimatorConfig.innovation_sigma))
+    try:
+        config = EstimatorConfig(flags.pop('enabled'), innovation_sigma=sigma, **flags,
+                                 **{name: section.number(name, getattr(EstimatorConfig, name))
+                                    for name in ESTIMATOR_NUMBERS})
+    except ConfigError as err:
+        raise ConfigError(f'{section.source}: {err}') from None
     section.finish()
     return config
 

@@ -13,6 +13,7 @@ from typing import Any, Optional, Union
 
 from auv_smc_ros.core.control.tuning import Tuning
 from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.estimation.adaptation import Adaptation
 from auv_smc_ros.core.estimation.navigation import parse_navigation
 from auv_smc_ros.core.guidance.feasibility import InfeasiblePolicy
 from auv_smc_ros.core.guidance.geodetic import Datum, to_local
@@ -76,6 +77,8 @@ def scenario_to_mapping(scenario: Scenario) -> dict:
         'tuning': scenario.tuning.value,
         'infeasible': scenario.infeasible.value,
         **mismatch,
+        **({} if scenario.adaptation is Adaptation.AUTO
+           else {'adaptation': scenario.adaptation.value}),
     }
     if scenario.plant_kind is PlantKind.SIX_DOF:
         mapping['plant'] = scenario.plant_kind.value
@@ -167,6 +170,7 @@ def parse_scenario(data: Any, source: str = '<scenario>', base: Optional[Path] =
         tuning = Tuning.parse(top.get('tuning', 'none'))
         infeasible = InfeasiblePolicy.parse(top.get('infeasible', 'refuse'))
         mismatch = PlantMismatch.parse(top.get('plant_mismatch', 'none'))
+        adaptation = Adaptation.parse(top.get('adaptation', 'auto'))
         plant = PlantKind.parse(top.get('plant', PlantKind.THREE_DOF.value))
         depth = parse_depth(top.get('depth'), source, base)
         top.finish()
@@ -175,6 +179,7 @@ def parse_scenario(data: Any, source: str = '<scenario>', base: Optional[Path] =
                         seed=seed, limits=limits, navigation=navigation, actuators=actuators,
                         actuator_model=actuator_model, tuning=tuning, infeasible=infeasible,
                         plant_mismatch=mismatch, plant_kind=plant, depth=depth,
+                        adaptation=adaptation,
                         depths=None if points.shape[1] == 2 else tuple(points[:, 2].tolist()),
                         **disturbance, **timing)
     except ConfigError as err:

@@ -18,6 +18,7 @@ from auv_smc_ros.core.control.command import ActuatorLimits
 from auv_smc_ros.core.control.config import ControllerConfig, CurrentInput
 from auv_smc_ros.core.control.tuning import tune_for_navigation, Tuning
 from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.estimation.adaptation import Adaptation, AdaptationConfig
 from auv_smc_ros.core.estimation.navigation import navigation_preset, NavigationConfig
 from auv_smc_ros.core.guidance.depth_envelope import apply_depth_policy
 from auv_smc_ros.core.guidance.feasibility import (apply_policy, check_mission, Envelope,
@@ -72,6 +73,8 @@ class Scenario:
     #: the way-points' depths [m] (a 3-D mission, ``[x, y, z]``); None: a planar mission
     depths: Optional[Tuple[float, ...]] = None
     depth: DepthSettings = field(default_factory=DepthSettings)
+    #: online adaptation (:class:`~auv_smc_ros.core.estimation.adaptation.Adaptation`)
+    adaptation: Adaptation = Adaptation.AUTO
 
     def __post_init__(self) -> None:
         """
@@ -84,6 +87,7 @@ class Scenario:
         object.__setattr__(self, 'actuators', ActuatorKind.parse(self.actuators))
         object.__setattr__(self, 'infeasible', InfeasiblePolicy.parse(self.infeasible))
         object.__setattr__(self, 'plant_mismatch', PlantMismatch.parse(self.plant_mismatch))
+        object.__setattr__(self, 'adaptation', Adaptation.parse(self.adaptation))
         if self.plant_mismatch.needs_remus and self.actuators is not ActuatorKind.REMUS:
             raise ConfigError(f'plant_mismatch {self.plant_mismatch.value} changes the REMUS '
                               'propeller and rudder time constants; the ideal actuators have '
@@ -110,6 +114,11 @@ class Scenario:
                                                       self.declared_current())
             object.__setattr__(self, 'controller', controller)
             object.__setattr__(self, 'mission', mission)
+        gate = self.adaptation.estimator(self.tuning is Tuning.NAVIGATION)
+        if self.controller.estimator.innovation_gate != gate:
+            object.__setattr__(self, 'controller', replace(
+                self.controller, estimator=replace(self.controller.estimator,
+                                                   innovation_gate=gate)))
         if not (np.isfinite(self.duration) and self.duration > 0):
             raise ConfigError(f'simulation.duration must be > 0, got {self.duration!r}')
         if self.duration < self.control_period:
@@ -161,6 +170,11 @@ class Scenario:
         speed, direction = (float(v) for v in self.current)
         angle = np.deg2rad(direction)
         return (speed * float(np.cos(angle)), speed * float(np.sin(angle)))
+
+    def adaptation_config(self) -> AdaptationConfig:
+        """Return the allocator's online adaptation (enabled with REMUS actuators, see
+        :class:`~auv_smc_ros.core.estimation.adaptation.Adaptation`)."""
+        return AdaptationConfig(enabled=self.adaptation.allocator(self.remus is not None))
 
     @property
     def remus(self) -> Optional[RemusActuators]:
@@ -228,6 +242,8 @@ class Scenario:
             changes['plant_mismatch'] = PlantMismatch.parse(changes['plant_mismatch'])
         if 'plant_kind' in changes:
             changes['plant_kind'] = PlantKind.parse(changes['plant_kind'])
+        if 'adaptation' in changes:
+            changes['adaptation'] = Adaptation.parse(changes['adaptation'])
         if 'navigation' in changes and not isinstance(changes['navigation'], NavigationConfig):
             # A level name: its preset, keeping the scenario's noise seed.
             changes['navigation'] = navigation_preset(changes['navigation'],
@@ -311,7 +327,8 @@ class Scenario:
                         self.duration, self.control_period, self.integration_step,
                         limits=self.limits, navigation=self.run_navigation(), run_seed=self.seed,
                         current_input=self.current_input(plant),
-                        actuators=self.remus, declared_current=self.declared_current())
+                        actuators=self.remus, declared_current=self.declared_current(),
+                        adaptation=self.adaptation_config())
 
 
 __all__ = ['MAX_CONTROL_PERIOD', 'MIN_CONTROL_PERIOD', 'Scenario']

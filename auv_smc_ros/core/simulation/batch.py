@@ -21,6 +21,7 @@ from auv_smc_ros.core.control.command import ActuatorLimits
 from auv_smc_ros.core.control.config import ControllerConfig, ControllerType, CurrentInput
 from auv_smc_ros.core.control.current_observer import clip_speed, CurrentTracker
 from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.estimation.adaptation import AdaptationConfig
 from auv_smc_ros.core.estimation.navigation import NavigationConfig, uses_odometry
 from auv_smc_ros.core.guidance.waypoints import BALL_TOLERANCE, Mission
 from auv_smc_ros.core.model.actuators import RemusActuators
@@ -60,7 +61,8 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
                    current_input: bool = False,
                    actuators: Optional[RemusActuators] = None,
                    declared_current=None, kernel=None,
-                   threads: Optional[int] = None) -> BatchResult:
+                   threads: Optional[int] = None,
+                   adaptation: Optional[AdaptationConfig] = None) -> BatchResult:
     """
     Run N closed loops side by side.
 
@@ -110,6 +112,9 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
         feature it does not compile; ``numpy``: this formulation.
     threads : int, optional
         Threads of the compiled kernel (None: numba's default, every core).
+    adaptation : AdaptationConfig, optional
+        With ``actuators``: the allocator's in-flight effectiveness estimates, as
+        :func:`~auv_smc_ros.core.simulation.simulate.simulate` (bit for bit).
 
     Returns
     -------
@@ -144,7 +149,7 @@ def simulate_batch(mission: Mission, controller: ControllerConfig,
         check_trajectory_memory(duration, control_period, count, RECORD_BYTES)
     return NumpyBatch(mission, controller, plant, x, steps, control_period, n_sub, record,
                       limits, navigation, run_seeds, current_input, actuators,
-                      declared_current).run()
+                      declared_current, adaptation).run()
 
 
 def compiled_unsupported(mission: Mission, controller: ControllerConfig, disturbance=None,
@@ -210,7 +215,7 @@ def simulate_scenarios(scenarios: Sequence, record: bool = False,
     first = scenarios[0]
     shared = ('mission', 'controller', 'initial_state', 'duration', 'control_period',
               'integration_step', 'disturbance', 'limits', 'actuators', 'actuator_model',
-              'navigation')
+              'navigation', 'adaptation')
     for scenario in scenarios[1:]:
         for name in shared:
             if getattr(scenario, name) != getattr(first, name):
@@ -227,7 +232,7 @@ def simulate_scenarios(scenarios: Sequence, record: bool = False,
                           navigation=first.navigation, run_seeds=[s.seed for s in scenarios],
                           current_input=first.controller.current.input is CurrentInput.TRUTH,
                           actuators=first.remus, declared_current=first.declared_current(),
-                          kernel=kernel)
+                          kernel=kernel, adaptation=first.adaptation_config())
 
 
 def simulate_scenario_seeds(scenario, seeds: Sequence[int], record: bool = False,
@@ -254,4 +259,5 @@ def simulate_scenario_seeds(scenario, seeds: Sequence[int], record: bool = False
                           run_seeds=[int(s) for s in seeds],
                           current_input=scenario.controller.current.input is CurrentInput.TRUTH,
                           actuators=scenario.remus, declared_current=scenario.declared_current(),
-                          kernel=kernel, threads=threads)
+                          kernel=kernel, threads=threads,
+                          adaptation=scenario.adaptation_config())

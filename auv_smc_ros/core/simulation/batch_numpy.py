@@ -20,6 +20,7 @@ from auv_smc_ros.core.control.config import ControllerConfig, ControllerType
 from auv_smc_ros.core.control.current_observer import clip_speed, CurrentTracker
 from auv_smc_ros.core.control.smc import dp_control, waypoint_control
 from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.estimation.adaptation import AdaptationConfig, EffectivenessEstimator
 from auv_smc_ros.core.estimation.estimator import StateEstimator
 from auv_smc_ros.core.estimation.navigation import NavigationConfig, NavigationModel, uses_odometry
 from auv_smc_ros.core.guidance.batch_progress import BatchProgress
@@ -140,7 +141,8 @@ class NumpyBatch:
                  x: np.ndarray, steps: int, control_period: float, n_sub: int, record: bool,
                  limits: Optional[ActuatorLimits], navigation: Optional[NavigationConfig],
                  run_seeds: Optional[Sequence[int]], current_input: bool,
-                 actuators: Optional[RemusActuators], declared_current) -> None:
+                 actuators: Optional[RemusActuators], declared_current,
+                 adaptation: Optional[AdaptationConfig] = None) -> None:
         count = x.shape[0]
         self.mission, self.controller, self.plant = mission, controller, plant
         self.count, self.steps, self.rows = count, steps, steps + 1
@@ -160,6 +162,11 @@ class NumpyBatch:
             self.act_sums = {'rpm_saturated': np.zeros(count),
                              'rudder_saturated': np.zeros(count),
                              'tau_r2': np.zeros(count), 'N2': np.zeros(count)}
+            self.adaptation = None    # the allocator's effectiveness estimates (as simulate)
+            if adaptation is not None and adaptation.enabled:
+                self.adaptation = EffectivenessEstimator(adaptation, controller.vehicle,
+                                                         actuators, count)
+                self.step_ns = int(round(control_period * 1e9))
         self.progress = BatchProgress(mission, count)
         self.logs = None
         if record:
@@ -299,14 +306,20 @@ class NumpyBatch:
         x, tau, h = self.x, self.tau, self.control_period / self.n_sub
         if self.actuators is not None:
             actuators, setpoint, sums = self.actuators, self.setpoint, self.act_sums
+            adaptation, gains = self.adaptation, None
+            if adaptation is not None:
+                gains = adaptation.update(k * self.step_ns, z, self.declared_current,
+                                          None if self.nav is None else self.has_sample)
             alloc = allocate_for_state(tau[:, 0], tau[:, 1], z, actuators,
-                                       self.declared_current)
+                                       self.declared_current, gains)
             setpoint[:, 0], setpoint[:, 1] = alloc.rpm, alloc.rudder
             rpm_sat, rudder_sat = alloc.rpm_saturated, alloc.rudder_saturated
             if self.nav is not None and not self.has_sample.all():
                 setpoint[~self.has_sample] = 0.0   # no odometry yet: stopped, neutral
                 rpm_sat = rpm_sat & self.has_sample
                 rudder_sat = rudder_sat & self.has_sample
+            if adaptation is not None:
+                adaptation.applied(setpoint[:, 0], setpoint[:, 1])
             u_r, v_r, r_w = water_relative_velocity(t, x, self.plant)
             exerted = actuator_wrench(self.xa[:, 6], self.xa[:, 7], u_r, v_r, r_w, actuators,
                                       self.plant.vehicle)

@@ -34,6 +34,7 @@ from auv_smc_ros.core.control.config import ControllerConfig
 from auv_smc_ros.core.control.current_observer import clip_speed, CurrentTracker
 from auv_smc_ros.core.control.smc import ControlMode
 from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.estimation.adaptation import AdaptationConfig, EffectivenessEstimator
 from auv_smc_ros.core.estimation.estimator import StateEstimator
 from auv_smc_ros.core.estimation.navigation import NavigationConfig, NavigationModel, uses_odometry
 from auv_smc_ros.core.guidance.los import IlosTracker
@@ -162,6 +163,9 @@ class Trajectory:
     actuators: Optional[np.ndarray] = None
     #: (K, 6) the state the laws read at t_k (the estimator's, or the held odometry)
     estimate: Optional[np.ndarray] = None
+    #: (K, 2) the thrust and rudder effectiveness the allocator inverted with at t_k (online
+    #: adaptation); None without
+    gains: Optional[np.ndarray] = None
 
     @property
     def columns(self) -> Tuple[str, ...]:
@@ -188,7 +192,8 @@ def simulate(mission: Mission, controller: ControllerConfig, plant: PlantParams,
              navigation: Optional[NavigationConfig] = None, run_seed: int = 0,
              current_input: Optional[Callable[[float], Tuple[float, float]]] = None,
              actuators: Optional[RemusActuators] = None,
-             declared_current=None) -> Trajectory:
+             declared_current=None,
+             adaptation: Optional[AdaptationConfig] = None) -> Trajectory:
     """
     Run the closed loop for ``duration`` seconds.
 
@@ -232,6 +237,10 @@ def simulate(mission: Mission, controller: ControllerConfig, plant: PlantParams,
         first odometry (navigation) the commands are zero rpm and a neutral rudder.
     declared_current : (float, float), optional
         The current ``(V_north, V_east)`` [m/s] the allocator assumes (default: none).
+    adaptation : AdaptationConfig, optional
+        With ``actuators`` and enabled: the allocator estimates the rudder's and propeller's
+        effectiveness in flight (:mod:`~auv_smc_ros.core.estimation.adaptation`, from the
+        state it allocates at and the set-points it sent) and inverts the model with them.
 
     Returns
     -------
@@ -257,7 +266,8 @@ def simulate(mission: Mission, controller: ControllerConfig, plant: PlantParams,
     odometry = _Odometry(navigation, controller, control_period, run_seed, steps + 1) \
         if uses_odometry(navigation, controller, mission) else None
     drive = None if actuators is None else _Actuated(plant, actuators, declared_current, x,
-                                                     steps + 1)
+                                                     steps + 1, controller, adaptation,
+                                                     control_period)
     tau = np.zeros(2)
     for k in range(steps + 1):
         t = log.t[k]
@@ -278,7 +288,8 @@ def simulate(mission: Mission, controller: ControllerConfig, plant: PlantParams,
                       log.sigma, log.mode, log.aux[:, 2].copy(), log.aux[:, 3].copy(), mission,
                       float(control_period), None if odometry is None else odometry.measured,
                       tuple(supervisor.events), None if drive is None else drive.log,
-                      None if odometry is None else odometry.estimate)
+                      None if odometry is None else odometry.estimate,
+                      None if drive is None else drive.gains)
 
 
 class _Log:
@@ -376,8 +387,15 @@ class _Actuated:
     """The plant driven through the REMUS propeller and rudder (``actuators: remus``)."""
 
     def __init__(self, plant: PlantParams, actuators: RemusActuators, declared_current,
-                 x: np.ndarray, rows: int) -> None:
+                 x: np.ndarray, rows: int, controller: ControllerConfig,
+                 adaptation: Optional[AdaptationConfig], control_period: float) -> None:
         self.actuators, self.declared_current = actuators, declared_current
+        self.adaptation = None
+        if adaptation is not None and adaptation.enabled:
+            self.adaptation = EffectivenessEstimator(adaptation, controller.vehicle, actuators)
+        self.step_ns = int(round(control_period * 1e9))
+        #: (K, 2) the thrust and rudder gains the allocator used at t_k (adaptation only)
+        self.gains = None if self.adaptation is None else np.ones((rows, 2))
         self.plant = plant
         self.actuated = ActuatedPlant(plant, actuators)
         self.xa = initial_actuator_state(x)
@@ -387,12 +405,20 @@ class _Actuated:
              steps: int, control_period: float, n_sub: int) -> np.ndarray:
         """Allocate ``tau`` at the measured ``z``, log sample k, integrate; return the state."""
         actuators, xa = self.actuators, self.xa
+        adaptation = self.adaptation
         if z is None:
             setpoint = (0.0, 0.0, False, False)    # no odometry: stopped, neutral
         else:
+            gains = None
+            if adaptation is not None:
+                adaptation.update(k * self.step_ns, z, self.declared_current)
+                gains = adaptation.gains_of(0)
+                self.gains[k] = gains[:2]
             alloc = allocate_for_state(float(tau[0]), float(tau[1]), z, actuators,
-                                       self.declared_current)
+                                       self.declared_current, gains)
             setpoint = (alloc.rpm, alloc.rudder, alloc.rpm_saturated, alloc.rudder_saturated)
+        if adaptation is not None:
+            adaptation.applied(setpoint[0], setpoint[1])
         u_r, v_r, r = water_relative_velocity(t, x, self.plant)
         exerted = actuator_wrench(xa[6], xa[7], u_r, v_r, r, actuators, self.plant.vehicle)
         self.log[k] = (setpoint[0], setpoint[1], xa[6], xa[7], exerted.X, exerted.N,
