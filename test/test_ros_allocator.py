@@ -3,7 +3,9 @@
 import math
 import time
 
+from auv_smc_ros.core.estimation.adaptation import AdaptationConfig, EffectivenessEstimator
 from auv_smc_ros.core.model.actuators import allocate_for_state, RemusActuators, yaw_authority
+from auv_smc_ros.core.model.vehicle import VehicleParams
 from auv_smc_ros.core.scenario import load_scenario
 from auv_smc_ros.core.simulation.metrics import trajectory_metrics
 from auv_smc_ros.harness import Harness
@@ -38,7 +40,9 @@ class FakePublisher:
 
 @pytest.fixture
 def allocator(ros_context):
-    params = [Parameter('diagnostics_period', value=1e-3), Parameter('odom_timeout', value=0.3)]
+    # The plain inversion (the online adaptation's own test: test_the_node_adapts_...).
+    params = [Parameter('diagnostics_period', value=1e-3), Parameter('odom_timeout', value=0.3),
+              Parameter('adaptation', value='off')]
     node = AllocatorNode(context=ros_context, parameter_overrides=params)
     node.actuator_pub = FakePublisher()
     node.diag_pub = FakePublisher()
@@ -157,6 +161,34 @@ def test_a_wrench_beyond_the_bound_is_refused_with_its_field_and_the_set_points_
     assert float(last_diagnostics(allocator)[2]['delivered_rms_fraction_yaw']) > 0.5
 
 
+def test_the_node_adapts_as_the_core_estimator_and_refuses_a_bad_switch(ros_context):
+    node = AllocatorNode(context=ros_context, parameter_overrides=[
+        Parameter('diagnostics_period', value=1e-3)])
+    node.actuator_pub, node.diag_pub = FakePublisher(), FakePublisher()
+    try:
+        assert node.effectiveness is not None          # on by default
+        core = EffectivenessEstimator(AdaptationConfig(enabled=True), VehicleParams(),
+                                      RemusActuators())
+        for k in range(1, 40):
+            state = [0.0, 0.0, 0.0, 1.5, 0.0, 0.1 * min(k, 10) / 10]
+            node.on_odom(state_to_odometry(state, k * S // 10))
+            node.on_wrench(wrench_command(30.0, 1.0, ns_to_time(k * S // 10)))
+            core.update(k * S // 10, np.array(state))
+            alloc = allocate_for_state(30.0, 1.0, np.array(state), RemusActuators(), None,
+                                       core.gains_of(0))
+            core.applied(alloc.rpm, alloc.rudder)
+            assert last_setpoint(node)[1] == (pytest.approx(float(alloc.rpm), rel=1e-12),
+                                              pytest.approx(float(alloc.rudder), rel=1e-12))
+        gains = core.gains_of(0)
+        assert gains.rudder_gain != 1.0
+        values = last_diagnostics(node)[2]
+        assert float(values['rudder_effectiveness']) == pytest.approx(gains.rudder_gain)
+        result = node.set_parameters([Parameter('adaptation', value='sometimes')])[0]
+        assert not result.successful and 'adaptation' in result.reason
+    finally:
+        node.destroy_node()
+
+
 def test_the_core_allocation_is_total_over_every_finite_wrench_and_speed():
     extremes = [0.0, -0.0, 5e-324, 1e-300, 1.0, -1.0, 1.4e154, 1e200, 1e300, 1e308, -1e308,
                 1.7976931348623157e308]
@@ -224,9 +256,11 @@ def test_remus_simulator_refuses_bad_set_points_and_publishes_actuator_states(ro
         sim.destroy_node()
 
 
-def test_lockstep_through_the_allocator_equals_offline():
+@pytest.mark.parametrize('changes', [{}, {'uncertainty': 0.2, 'seed': 6},
+                                     {'adaptation': 'off'}])
+def test_lockstep_through_the_allocator_equals_offline(changes):
     scenario = load_scenario('ros_waypoints').with_overrides(
-        actuators='remus', duration=12.0, current=(0.2, 90.0), infeasible='warn')
+        actuators='remus', duration=12.0, current=(0.2, 90.0), infeasible='warn', **changes)
     with Harness(scenario) as harness:
         result = harness.run()
         metrics = result.metrics
@@ -239,6 +273,13 @@ def test_lockstep_through_the_allocator_equals_offline():
     assert metrics['rudder_saturated_fraction'] == pytest.approx(
         off['rudder_saturated_fraction'], abs=2.0 / offline.t.size)
     assert metrics['refused_commands'] == 0
+    # Online adaptation (on by default with REMUS actuators): the allocator node's estimates
+    # are the offline ones (the same commands above); in the rudder family they move.
+    adapts = changes.get('adaptation', 'auto') != 'off'
+    assert (offline.gains is not None) == adapts
+    assert harness.node_params['allocator']['adaptation'] == ('on' if adapts else 'off')
+    if 'uncertainty' in changes:      # a plant off the model: the estimates moved
+        assert np.max(np.abs(offline.gains[-1] - 1.0)) > 1e-3
 
 
 SUPERVISOR_ENVELOPE = [

@@ -10,6 +10,11 @@ declared current), with the set-points clipped to their limits. The result goes 
 with the command's stamp, so a lockstep simulator pairs it with its control instant; the same
 function runs offline, so lockstep still equals the offline run.
 
+Online adaptation (``adaptation: on``, the default): before each inversion the rudder's and
+the propeller's effectiveness are updated from the odometry of the command and the set-points
+sent before (:mod:`~auv_smc_ros.core.estimation.adaptation`, on the design model ``vehicle.*``)
+and the model is inverted with them, the same calls as offline; ``/diagnostics`` reports them.
+
 ``/diagnostics``: how much of the demanded wrench the set-points deliver (in steady state at
 this speed: the last command's fractions and the RMS over the run), how often each set-point
 was clipped, the refused commands.
@@ -32,8 +37,11 @@ import math
 from typing import Any, Dict, List, Optional, Tuple
 
 from auv_smc_ros.core.bounds import check_value
+from auv_smc_ros.core.estimation.adaptation import AdaptationConfig, EffectivenessEstimator
 from auv_smc_ros.core.model.actuators import allocate_for_state
 from auv_smc_ros.core.model.currents import declared_current
+from auv_smc_ros.core.model.vehicle import VehicleParams
+from auv_smc_ros.core.scenario.sections import flatten, unflatten
 from auv_smc_ros.core.validation import OdometryGate
 from auv_smc_ros.nodes import diagnostics, qos
 from auv_smc_ros.nodes.actuator_io import (actuator_message, actuator_specs,
@@ -68,6 +76,13 @@ class AllocatorSettings:
 
     def __init__(self, values: Dict[str, Any]) -> None:
         self.actuators = actuators_from_parameters(values, 'allocator parameters')
+        adaptation = str(values['adaptation'])
+        if adaptation not in ('on', 'off'):
+            raise ValueError(f'adaptation must be "on" or "off", got {adaptation!r}')
+        self.adaptation = AdaptationConfig(enabled=adaptation == 'on')
+        self.vehicle = VehicleParams.from_mapping(
+            unflatten({k: v for k, v in values.items() if k.startswith('vehicle.')})
+            .get('vehicle', {}), source='allocator parameters: vehicle')
         self.odom_timeout = _positive(values, 'odom_timeout')
         self.diagnostics_period = _positive(values, 'diagnostics_period')
         self.max_stamp_jump = _positive(values, 'max_stamp_jump')
@@ -88,7 +103,13 @@ def _positive(values: Dict[str, Any], name: str) -> float:
 
 def allocator_specs() -> List[ParamSpec]:
     """Return the allocator's parameters."""
-    return actuator_specs() + [
+    vehicle = [ParamSpec(name, value, f'design model: {name[len("vehicle."):]} (the '
+                         'effectiveness estimates regress on it)')
+               for name, value in flatten({'vehicle': VehicleParams().as_dict()}).items()]
+    return actuator_specs() + vehicle + [
+        ParamSpec('adaptation', 'on', 'on: estimate the rudder and propeller effectiveness in '
+                  'flight and invert the model with them (core/estimation/adaptation.py); off: '
+                  'the model as it is'),
         ParamSpec('odom_timeout', 0.5, 'no odometry accepted for this long [s, node clock]: '
                   'zero rpm, neutral rudder and ERROR diagnostics', 0.0, 3600.0),
         ParamSpec('declared_current', [], 'the current the inversion assumes: [] or '
@@ -127,6 +148,9 @@ class AllocatorNode(Node):
         self.no_odometry_commands = 0
         self.last_fraction = (1.0, 1.0)
         self._sums = np.zeros(4)   # demanded tau_u^2, tau_r^2, delivered tau_u^2, tau_r^2
+        self._adaptation_key = None
+        self.effectiveness: Optional[EffectivenessEstimator] = None
+        self._adapter()
         self._log = ThrottledLog(self.get_logger())
         self._next_diagnostics_ns = 0
         self._msg = JointState()
@@ -142,6 +166,17 @@ class AllocatorNode(Node):
     def settings(self) -> AllocatorSettings:
         """Return the current validated settings."""
         return self.params.config
+
+    def _adapter(self) -> Optional[EffectivenessEstimator]:
+        """Return the effectiveness estimator of the settings in force (new when they change)."""
+        settings = self.settings
+        key = (settings.adaptation, settings.vehicle, settings.actuators)
+        if key != self._adaptation_key:
+            self._adaptation_key = key
+            self.effectiveness = EffectivenessEstimator(
+                settings.adaptation, settings.vehicle, settings.actuators) \
+                if settings.adaptation.enabled else None
+        return self.effectiveness
 
     # Inputs -----------------------------------------------------------------------------
     def on_odom(self, msg: Odometry) -> None:
@@ -215,14 +250,21 @@ class AllocatorNode(Node):
                 self.pending_since = self.get_clock().now()
             self.pending = msg
             return
+        adapter = self._adapter()
         if state is None:
             # Speed unknown: nothing to invert at. Stopped propeller, neutral rudder.
             self.no_odometry_commands += 1
             self.publish(0.0, 0.0, msg.header.stamp)
             self._report(stamp_ns)
             return
+        gains = None
+        if adapter is not None:
+            # As offline (core/simulation/simulate.py): the state this command answers, then
+            # the inversion with the estimates.
+            adapter.update(stamp_ns, state, settings.declared_current)
+            gains = adapter.gains_of(0)
         alloc = allocate_for_state(float(tau[0]), float(tau[1]), state, settings.actuators,
-                                   settings.declared_current)
+                                   settings.declared_current, gains)
         self.rpm_clipped += bool(alloc.rpm_saturated)
         self.rudder_clipped += bool(alloc.rudder_saturated)
         demand = (float(tau[0]), float(tau[1]))
@@ -233,8 +275,10 @@ class AllocatorNode(Node):
         self._report(stamp_ns)
 
     def publish(self, rpm: float, rudder: float, stamp) -> None:
-        """Publish the set-points and remember them."""
+        """Publish the set-points and remember them (the effectiveness estimator too)."""
         self.last_setpoint = (rpm, rudder)
+        if self.effectiveness is not None:
+            self.effectiveness.applied(rpm, rudder)
         self.commands += 1
         self.actuator_pub.publish(actuator_message(rpm, rudder, stamp, self.settings.names,
                                                    self.boundary.frames.body, out=self._msg))
@@ -293,6 +337,10 @@ class AllocatorNode(Node):
                   'refused_commands': self.refused_commands,
                   'rejected_odometry': self.rejected_odometry,
                   'no_odometry_commands': self.no_odometry_commands}
+        if self.effectiveness is not None:
+            gains = self.effectiveness.gains_of(0)
+            values['rudder_effectiveness'] = gains.rudder_gain
+            values['thrust_effectiveness'] = gains.thrust_gain
         values.update(self.boundary.diagnostic()[2])
         self.diag_pub.publish(diagnostics.status_array(
             ns_to_time(max(stamp_ns, 0)), self.get_fully_qualified_name(), level,

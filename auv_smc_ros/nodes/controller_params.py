@@ -110,7 +110,9 @@ def controller_specs(defaults: ControllerConfig = ControllerConfig()) -> List[Pa
     specs = []
     for name, value in values.items():
         low, high = (None, None)
-        if name.split('.')[0] in ('dp', 'waypoint', 'bounds', 'lemma1', 'estimator', 'ilos'):
+        if isinstance(value, list):
+            pass    # estimator.innovation_sigma: each entry validated by the core
+        elif name.split('.')[0] in ('dp', 'waypoint', 'bounds', 'lemma1', 'estimator', 'ilos'):
             low, high = 0.0, 1e6
         elif name in ('current.bandwidth', 'current.damping', 'current.max_speed',
                       'current.bound_speed'):

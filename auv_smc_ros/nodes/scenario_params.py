@@ -13,7 +13,7 @@ from auv_smc_ros.core.control.config import CurrentInput
 from auv_smc_ros.core.model.currents import current_parameters
 from auv_smc_ros.core.scenario import Scenario
 from auv_smc_ros.core.scenario.controller import controller_to_parameters
-from auv_smc_ros.core.scenario.sections import miss_rule_to_mapping
+from auv_smc_ros.core.scenario.sections import flatten, miss_rule_to_mapping
 from auv_smc_ros.nodes.actuator_io import actuator_parameters
 
 #: Default /clock period of a simulator driven by the harness [s of sim time]: the nodes'
@@ -168,6 +168,8 @@ def allocator_parameters(scenario: Scenario) -> Dict[str, object]:
     params: Dict[str, object] = dict(actuator_parameters(scenario.actuator_model))
     params['declared_current'] = [] if scenario.current is None \
         else [float(v) for v in scenario.current]
+    params['adaptation'] = 'on' if scenario.adaptation_config().enabled else 'off'
+    params.update(flatten({'vehicle': scenario.controller.vehicle.as_dict()}))
     return params
 
 
