@@ -3,8 +3,10 @@
 import math
 import time
 
-from auv_smc_ros.core.estimation.adaptation import AdaptationConfig, EffectivenessEstimator
+from auv_smc_ros.core.estimation.adaptation import (AdaptationConfig, adapted_actuators,
+                                                    EffectivenessEstimator)
 from auv_smc_ros.core.model.actuators import allocate_for_state, RemusActuators, yaw_authority
+from auv_smc_ros.core.model.manoeuvres import turning_radius
 from auv_smc_ros.core.model.vehicle import VehicleParams
 from auv_smc_ros.core.scenario import load_scenario
 from auv_smc_ros.core.simulation.metrics import trajectory_metrics
@@ -179,10 +181,12 @@ def test_the_node_adapts_as_the_core_estimator_and_refuses_a_bad_switch(ros_cont
             core.applied(alloc.rpm, alloc.rudder)
             assert last_setpoint(node)[1] == (pytest.approx(float(alloc.rpm), rel=1e-12),
                                               pytest.approx(float(alloc.rudder), rel=1e-12))
-        gains = core.gains_of(0)
+        gains = core.estimates_of(0)
         assert gains.rudder_gain != 1.0
         values = last_diagnostics(node)[2]
         assert float(values['rudder_effectiveness']) == pytest.approx(gains.rudder_gain)
+        assert float(values['turning_radius_m']) == pytest.approx(turning_radius(
+            1.5, VehicleParams(), adapted_actuators(RemusActuators(), gains)))
         result = node.set_parameters([Parameter('adaptation', value='sometimes')])[0]
         assert not result.successful and 'adaptation' in result.reason
     finally:

@@ -140,7 +140,7 @@ def add_adaptation_argument(parser: argparse.ArgumentParser) -> None:
                         help="online adaptation: the allocator's rudder and propeller "
                              "effectiveness estimated in flight, the estimator's innovation "
                              "gate (default: the scenario's, auto: on with REMUS actuators and "
-                             "with tuning: navigation)")
+                             'with tuning: navigation)')
 
 
 def add_plant_arguments(parser: argparse.ArgumentParser) -> None:
@@ -447,7 +447,8 @@ def write_json(path: Path, data: dict) -> None:
 
 
 __all__ = ['add_actuator_arguments', 'add_current_arguments', 'add_limit_arguments',
-           'add_adaptation_argument', 'add_mismatch_arguments', 'add_navigation_levels_arguments', 'add_plant_arguments',
+           'add_adaptation_argument', 'add_mismatch_arguments',
+           'add_navigation_levels_arguments', 'add_plant_arguments',
            'add_navigation_arguments', 'add_scenario_arguments', 'current_overrides',
            'depth_summary', 'epoch_ns', 'format_summary', 'miss_summary', 'mission_summary',
            'navigation_from_args', 'not_reached', 'limits_from_args', 'scenario_from_args',

@@ -13,7 +13,10 @@ function runs offline, so lockstep still equals the offline run.
 Online adaptation (``adaptation: on``, the default): before each inversion the rudder's and
 the propeller's effectiveness are updated from the odometry of the command and the set-points
 sent before (:mod:`~auv_smc_ros.core.estimation.adaptation`, on the design model ``vehicle.*``)
-and the model is inverted with them, the same calls as offline; ``/diagnostics`` reports them.
+and the model is inverted with them, the same calls as offline; ``/diagnostics`` reports them
+and the turning radius they give at the latest speed (``turning_radius_m``: the envelope
+measured in flight, :func:`~auv_smc_ros.core.model.manoeuvres.turning_radius` of the adapted
+actuators).
 
 ``/diagnostics``: how much of the demanded wrench the set-points deliver (in steady state at
 this speed: the last command's fractions and the RMS over the run), how often each set-point
@@ -37,9 +40,11 @@ import math
 from typing import Any, Dict, List, Optional, Tuple
 
 from auv_smc_ros.core.bounds import check_value
-from auv_smc_ros.core.estimation.adaptation import AdaptationConfig, EffectivenessEstimator
+from auv_smc_ros.core.estimation.adaptation import (AdaptationConfig, adapted_actuators,
+                                                    EffectivenessEstimator)
 from auv_smc_ros.core.model.actuators import allocate_for_state
 from auv_smc_ros.core.model.currents import declared_current
+from auv_smc_ros.core.model.manoeuvres import turning_radius
 from auv_smc_ros.core.model.vehicle import VehicleParams
 from auv_smc_ros.core.scenario.sections import flatten, unflatten
 from auv_smc_ros.core.validation import OdometryGate
@@ -338,14 +343,25 @@ class AllocatorNode(Node):
                   'rejected_odometry': self.rejected_odometry,
                   'no_odometry_commands': self.no_odometry_commands}
         if self.effectiveness is not None:
-            gains = self.effectiveness.gains_of(0)
-            values['rudder_effectiveness'] = gains.rudder_gain
-            values['thrust_effectiveness'] = gains.thrust_gain
+            values.update(self._envelope_figures())
         values.update(self.boundary.diagnostic()[2])
         self.diag_pub.publish(diagnostics.status_array(
             ns_to_time(max(stamp_ns, 0)), self.get_fully_qualified_name(), level,
             message or ('clipping' if self.rpm_clipped or self.rudder_clipped else 'OK'),
             values))
+
+
+    def _envelope_figures(self) -> Dict[str, float]:
+        """Return the estimates and the turning radius they give at the latest speed [m]."""
+        gains = self.effectiveness.estimates_of(0)
+        figures = {'rudder_effectiveness': gains.rudder_gain,
+                   'thrust_effectiveness': gains.thrust_gain}
+        if self.odometry:
+            speed = abs(float(self.odometry[next(reversed(self.odometry))][3]))
+            figures['turning_radius_m'] = turning_radius(
+                speed, self.settings.vehicle,
+                adapted_actuators(self.settings.actuators, gains))
+        return figures
 
 
 def _wrench_problem(tau: np.ndarray):

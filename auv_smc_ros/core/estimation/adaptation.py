@@ -39,6 +39,16 @@ nothing moves, not even the forgetting, so in steady straight flight (rudder nea
 rudder estimate neither drifts nor forgets what the last turn taught it. The bounds
 ``[min_gain, max_gain]`` (default x0.1 .. x3) keep the inversion sane whatever the data.
 
+**What the inversion uses.** The thrust estimate as it is; the rudder estimate capped below at
+``1 / max_boost`` (default 1: a rudder stronger than the model's gets proportionally smaller
+angles, a weaker one the model's). Measured on ``remus_survey`` (directionally unstable at its
+1.5 m/s): inverting a weak rudder fully (the design's yaw loop gain restored) drives it into
+saturation against the servo's rate limit at the first turns, the sway builds up and the Munk
+moment exceeds what the weak rudder can give: the vehicle spins (rudder family 31/50 against
+38/50 without adaptation; of the 8 runs with g from 0.35 to 0.52, a cap of x1 / x1.5 / x2 /
+none passed 6 / 5 / 3 / 2). The estimate itself is not capped: it gives the envelope
+(:func:`adapted_actuators`, the allocator node's turning radius).
+
 What it cannot see: everything the regression attributes to the gains that is model error of
 another kind (a yaw damping of another structure, +-20 % parameters) biases them, by the share
 of that error in the fin's moment (measured in docs/usage.md, "Online adaptation"); the
@@ -144,6 +154,11 @@ class AdaptationConfig:
         Least filtered thrust acceleration |phi_u| for a propeller update [m/s^2].
     prior_time : float
         Weight of the prior g = 1 [s of excitation at the gate's level x 4].
+    max_boost : float
+        Largest factor (>= 1) by which the inversion may enlarge the model's rudder angles for
+        a rudder weaker than the model's: it inverts with ``max(g_r, 1 / max_boost)``. Default
+        1: a stronger rudder gets smaller angles, a weaker one the model's (measured: the full
+        inversion put the weak-rudder survey runs into spins, module notes).
 
     """
 
@@ -155,6 +170,7 @@ class AdaptationConfig:
     yaw_excitation: float = 0.01
     surge_excitation: float = 0.02
     prior_time: float = 2.0
+    max_boost: float = 1.0
 
     def __post_init__(self) -> None:
         """Validate every value, naming the field."""
@@ -169,6 +185,8 @@ class AdaptationConfig:
                 raise ConfigError(f'adaptation.{name} must be a finite number > 0, '
                                   f'got {value!r}')
             object.__setattr__(self, name, float(value))
+        if self.max_boost < 1.0:
+            raise ConfigError(f'adaptation.max_boost must be >= 1, got {self.max_boost!r}')
         if not self.min_gain < 1.0 < self.max_gain:
             raise ConfigError(f'adaptation: min_gain ({self.min_gain!r}) < 1 < max_gain '
                               f'({self.max_gain!r}) is required')
@@ -176,7 +194,7 @@ class AdaptationConfig:
 
 #: The numeric fields of :class:`AdaptationConfig`.
 ADAPTATION_NUMBERS = ('memory', 'filter_time', 'min_gain', 'max_gain', 'yaw_excitation',
-                      'surge_excitation', 'prior_time')
+                      'surge_excitation', 'prior_time', 'max_boost')
 
 
 class _Channel:
@@ -250,7 +268,7 @@ class EffectivenessEstimator:
         self.rudder_cmd = np.zeros(self.count)
 
     @property
-    def gains(self) -> ActuatorGains:
+    def estimates(self) -> ActuatorGains:
         """Return the current estimates, arrays (N,) (1 when disabled)."""
         if not self.config.enabled:
             ones = np.ones(self.count)
@@ -258,10 +276,23 @@ class EffectivenessEstimator:
         low, high = self.config.min_gain, self.config.max_gain
         return ActuatorGains(self.surge.gain(low, high), self.yaw.gain(low, high))
 
+    @property
+    def gains(self) -> ActuatorGains:
+        """Return the gains the allocator inverts with: the estimates, the rudder's capped."""
+        estimates = self.estimates
+        return ActuatorGains(estimates.thrust_gain, np.maximum(
+            estimates.rudder_gain, 1.0 / self.config.max_boost))
+
     def gains_of(self, index: int = 0) -> ActuatorGains:
-        """Return vehicle ``index``'s estimates as floats."""
+        """Return vehicle ``index``'s gains to invert with, as floats."""
         gains = self.gains
         return ActuatorGains(float(gains.thrust_gain[index]), float(gains.rudder_gain[index]))
+
+    def estimates_of(self, index: int = 0) -> ActuatorGains:
+        """Return vehicle ``index``'s estimates as floats."""
+        estimates = self.estimates
+        return ActuatorGains(float(estimates.thrust_gain[index]),
+                             float(estimates.rudder_gain[index]))
 
     def applied(self, rpm, rudder) -> None:
         """Remember the set-points sent (held until the next update), floats or (N,)."""
@@ -321,5 +352,5 @@ class EffectivenessEstimator:
         return self.gains
 
 
-__all__ = ['ActuatorGains', 'Adaptation', 'ADAPTATION_NUMBERS', 'AdaptationConfig', 'adapted_actuators',
-           'EffectivenessEstimator', 'NS_PER_S']
+__all__ = ['ActuatorGains', 'Adaptation', 'ADAPTATION_NUMBERS', 'AdaptationConfig',
+           'adapted_actuators', 'EffectivenessEstimator', 'NS_PER_S']

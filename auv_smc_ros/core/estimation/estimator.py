@@ -64,9 +64,9 @@ TIME_CONSTANTS = (('position_time', (0, 1)), ('heading_time', (2,)),
 NS_PER_S = 1_000_000_000
 #: Innovation gate: a channel's mean square innovation above this many times its expected
 #: variance shortens its time constant ...
-GATE_RATIO = 4.0
+GATE_RATIO = 1.5
 #: ... by at most this factor (the shortest time constant is this fraction of the design's).
-GATE_SHORTEST = 0.1
+GATE_SHORTEST = 0.05
 #: The channels the gate acts on (heading, u, v, r).
 GATED_COLUMNS = (2, 3, 4, 5)
 

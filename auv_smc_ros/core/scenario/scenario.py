@@ -172,8 +172,11 @@ class Scenario:
         return (speed * float(np.cos(angle)), speed * float(np.sin(angle)))
 
     def adaptation_config(self) -> AdaptationConfig:
-        """Return the allocator's online adaptation (enabled with REMUS actuators, see
-        :class:`~auv_smc_ros.core.estimation.adaptation.Adaptation`)."""
+        """
+        Return the allocator's online adaptation: enabled with REMUS actuators, unless off.
+
+        :class:`~auv_smc_ros.core.estimation.adaptation.Adaptation` (``adaptation``).
+        """
         return AdaptationConfig(enabled=self.adaptation.allocator(self.remus is not None))
 
     @property

@@ -163,8 +163,9 @@ class Trajectory:
     actuators: Optional[np.ndarray] = None
     #: (K, 6) the state the laws read at t_k (the estimator's, or the held odometry)
     estimate: Optional[np.ndarray] = None
-    #: (K, 2) the thrust and rudder effectiveness the allocator inverted with at t_k (online
-    #: adaptation); None without
+    #: (K, 2) the thrust and rudder effectiveness estimated at t_k (online adaptation; the
+    #: allocator inverts with them, the rudder's capped: AdaptationConfig.max_boost); None
+    #: without
     gains: Optional[np.ndarray] = None
 
     @property
@@ -413,7 +414,7 @@ class _Actuated:
             if adaptation is not None:
                 adaptation.update(k * self.step_ns, z, self.declared_current)
                 gains = adaptation.gains_of(0)
-                self.gains[k] = gains[:2]
+                self.gains[k] = adaptation.estimates_of(0)[:2]
             alloc = allocate_for_state(float(tau[0]), float(tau[1]), z, actuators,
                                        self.declared_current, gains)
             setpoint = (alloc.rpm, alloc.rudder, alloc.rpm_saturated, alloc.rudder_saturated)
