@@ -50,6 +50,8 @@ def test_config_is_validated_naming_the_field():
         AdaptationConfig(min_gain=1.5)
     with pytest.raises(ConfigError, match='enabled'):
         AdaptationConfig(enabled='yes')
+    with pytest.raises(ConfigError, match='max_boost'):
+        AdaptationConfig(max_boost=0.5)
     assert Adaptation.parse(True) is Adaptation.ON and Adaptation.parse('off') is Adaptation.OFF
     with pytest.raises(ConfigError, match='adaptation'):
         Adaptation.parse('sometimes')
@@ -67,10 +69,21 @@ def test_the_remus_survey_learns_the_true_rudder_and_stays_bounded(rudder_gain):
     flown = simulate(scenario.mission, scenario.controller, PlantParams(true),
                      scenario.initial_state, scenario.duration, scenario.control_period,
                      limits=scenario.limits, actuators=scenario.remus, adaptation=ON)
-    thrust, rudder = flown.gains[-1]
+    thrust, rudder = flown.gains[-1]       # the estimates
     assert rudder == pytest.approx(rudder_gain, rel=0.1)
     assert thrust == pytest.approx(0.8, rel=0.1)
     assert np.all((flown.gains >= ON.min_gain) & (flown.gains <= ON.max_gain))
+
+
+def test_the_inversion_caps_the_boost_of_a_weak_rudder():
+    estimator = EffectivenessEstimator(AdaptationConfig(True, max_boost=2.0), VehicleParams(),
+                                       ACT)
+    estimator.yaw.moment[:] = 0.3 * estimator.yaw.information     # an estimate of 0.3
+    assert estimator.estimates_of(0).rudder_gain == pytest.approx(0.3)
+    assert estimator.gains_of(0).rudder_gain == 0.5                 # 1 / max_boost
+    estimator.yaw.moment[:] = 1.7 * estimator.yaw.information       # stronger: used as it is
+    assert estimator.gains_of(0).rudder_gain == pytest.approx(1.7)
+    assert EffectivenessEstimator(ON, VehicleParams(), ACT).config.max_boost == 1.0
 
 
 def test_no_excitation_no_drift():

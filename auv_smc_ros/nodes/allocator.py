@@ -350,7 +350,6 @@ class AllocatorNode(Node):
             message or ('clipping' if self.rpm_clipped or self.rudder_clipped else 'OK'),
             values))
 
-
     def _envelope_figures(self) -> Dict[str, float]:
         """Return the estimates and the turning radius they give at the latest speed [m]."""
         gains = self.effectiveness.estimates_of(0)
@@ -358,9 +357,9 @@ class AllocatorNode(Node):
                    'thrust_effectiveness': gains.thrust_gain}
         if self.odometry:
             speed = abs(float(self.odometry[next(reversed(self.odometry))][3]))
-            figures['turning_radius_m'] = turning_radius(
+            figures['turning_radius_m'] = float(turning_radius(
                 speed, self.settings.vehicle,
-                adapted_actuators(self.settings.actuators, gains))
+                adapted_actuators(self.settings.actuators, gains)))
         return figures
 
 
