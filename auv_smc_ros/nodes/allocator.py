@@ -10,6 +10,14 @@ declared current), with the set-points clipped to their limits. The result goes 
 with the command's stamp, so a lockstep simulator pairs it with its control instant; the same
 function runs offline, so lockstep still equals the offline run.
 
+Online adaptation (``adaptation: on``, the default): before each inversion the rudder's and
+the propeller's effectiveness are updated from the odometry of the command and the set-points
+sent before (:mod:`~auv_smc_ros.core.estimation.adaptation`, on the design model ``vehicle.*``)
+and the model is inverted with them, the same calls as offline; ``/diagnostics`` reports them
+and the turning radius they give at the latest speed (``turning_radius_m``: the envelope
+measured in flight, :func:`~auv_smc_ros.core.model.manoeuvres.turning_radius` of the adapted
+actuators).
+
 ``/diagnostics``: how much of the demanded wrench the set-points deliver (in steady state at
 this speed: the last command's fractions and the RMS over the run), how often each set-point
 was clipped, the refused commands.
@@ -32,8 +40,13 @@ import math
 from typing import Any, Dict, List, Optional, Tuple
 
 from auv_smc_ros.core.bounds import check_value
+from auv_smc_ros.core.estimation.adaptation import (AdaptationConfig, adapted_actuators,
+                                                    EffectivenessEstimator)
 from auv_smc_ros.core.model.actuators import allocate_for_state
 from auv_smc_ros.core.model.currents import declared_current
+from auv_smc_ros.core.model.manoeuvres import turning_radius
+from auv_smc_ros.core.model.vehicle import VehicleParams
+from auv_smc_ros.core.scenario.sections import flatten, unflatten
 from auv_smc_ros.core.validation import OdometryGate
 from auv_smc_ros.nodes import diagnostics, qos
 from auv_smc_ros.nodes.actuator_io import (actuator_message, actuator_specs,
@@ -68,6 +81,13 @@ class AllocatorSettings:
 
     def __init__(self, values: Dict[str, Any]) -> None:
         self.actuators = actuators_from_parameters(values, 'allocator parameters')
+        adaptation = str(values['adaptation'])
+        if adaptation not in ('on', 'off'):
+            raise ValueError(f'adaptation must be "on" or "off", got {adaptation!r}')
+        self.adaptation = AdaptationConfig(enabled=adaptation == 'on')
+        self.vehicle = VehicleParams.from_mapping(
+            unflatten({k: v for k, v in values.items() if k.startswith('vehicle.')})
+            .get('vehicle', {}), source='allocator parameters: vehicle')
         self.odom_timeout = _positive(values, 'odom_timeout')
         self.diagnostics_period = _positive(values, 'diagnostics_period')
         self.max_stamp_jump = _positive(values, 'max_stamp_jump')
@@ -88,7 +108,13 @@ def _positive(values: Dict[str, Any], name: str) -> float:
 
 def allocator_specs() -> List[ParamSpec]:
     """Return the allocator's parameters."""
-    return actuator_specs() + [
+    vehicle = [ParamSpec(name, value, f'design model: {name[len("vehicle."):]} (the '
+                         'effectiveness estimates regress on it)')
+               for name, value in flatten({'vehicle': VehicleParams().as_dict()}).items()]
+    return actuator_specs() + vehicle + [
+        ParamSpec('adaptation', 'on', 'on: estimate the rudder and propeller effectiveness in '
+                  'flight and invert the model with them (core/estimation/adaptation.py); off: '
+                  'the model as it is'),
         ParamSpec('odom_timeout', 0.5, 'no odometry accepted for this long [s, node clock]: '
                   'zero rpm, neutral rudder and ERROR diagnostics', 0.0, 3600.0),
         ParamSpec('declared_current', [], 'the current the inversion assumes: [] or '
@@ -127,6 +153,9 @@ class AllocatorNode(Node):
         self.no_odometry_commands = 0
         self.last_fraction = (1.0, 1.0)
         self._sums = np.zeros(4)   # demanded tau_u^2, tau_r^2, delivered tau_u^2, tau_r^2
+        self._adaptation_key = None
+        self.effectiveness: Optional[EffectivenessEstimator] = None
+        self._adapter()
         self._log = ThrottledLog(self.get_logger())
         self._next_diagnostics_ns = 0
         self._msg = JointState()
@@ -142,6 +171,17 @@ class AllocatorNode(Node):
     def settings(self) -> AllocatorSettings:
         """Return the current validated settings."""
         return self.params.config
+
+    def _adapter(self) -> Optional[EffectivenessEstimator]:
+        """Return the effectiveness estimator of the settings in force (new when they change)."""
+        settings = self.settings
+        key = (settings.adaptation, settings.vehicle, settings.actuators)
+        if key != self._adaptation_key:
+            self._adaptation_key = key
+            self.effectiveness = EffectivenessEstimator(
+                settings.adaptation, settings.vehicle, settings.actuators) \
+                if settings.adaptation.enabled else None
+        return self.effectiveness
 
     # Inputs -----------------------------------------------------------------------------
     def on_odom(self, msg: Odometry) -> None:
@@ -215,14 +255,21 @@ class AllocatorNode(Node):
                 self.pending_since = self.get_clock().now()
             self.pending = msg
             return
+        adapter = self._adapter()
         if state is None:
             # Speed unknown: nothing to invert at. Stopped propeller, neutral rudder.
             self.no_odometry_commands += 1
             self.publish(0.0, 0.0, msg.header.stamp)
             self._report(stamp_ns)
             return
+        gains = None
+        if adapter is not None:
+            # As offline (core/simulation/simulate.py): the state this command answers, then
+            # the inversion with the estimates.
+            adapter.update(stamp_ns, state, settings.declared_current)
+            gains = adapter.gains_of(0)
         alloc = allocate_for_state(float(tau[0]), float(tau[1]), state, settings.actuators,
-                                   settings.declared_current)
+                                   settings.declared_current, gains)
         self.rpm_clipped += bool(alloc.rpm_saturated)
         self.rudder_clipped += bool(alloc.rudder_saturated)
         demand = (float(tau[0]), float(tau[1]))
@@ -233,8 +280,10 @@ class AllocatorNode(Node):
         self._report(stamp_ns)
 
     def publish(self, rpm: float, rudder: float, stamp) -> None:
-        """Publish the set-points and remember them."""
+        """Publish the set-points and remember them (the effectiveness estimator too)."""
         self.last_setpoint = (rpm, rudder)
+        if self.effectiveness is not None:
+            self.effectiveness.applied(rpm, rudder)
         self.commands += 1
         self.actuator_pub.publish(actuator_message(rpm, rudder, stamp, self.settings.names,
                                                    self.boundary.frames.body, out=self._msg))
@@ -293,11 +342,25 @@ class AllocatorNode(Node):
                   'refused_commands': self.refused_commands,
                   'rejected_odometry': self.rejected_odometry,
                   'no_odometry_commands': self.no_odometry_commands}
+        if self.effectiveness is not None:
+            values.update(self._envelope_figures())
         values.update(self.boundary.diagnostic()[2])
         self.diag_pub.publish(diagnostics.status_array(
             ns_to_time(max(stamp_ns, 0)), self.get_fully_qualified_name(), level,
             message or ('clipping' if self.rpm_clipped or self.rudder_clipped else 'OK'),
             values))
+
+    def _envelope_figures(self) -> Dict[str, float]:
+        """Return the estimates and the turning radius they give at the latest speed [m]."""
+        gains = self.effectiveness.estimates_of(0)
+        figures = {'rudder_effectiveness': gains.rudder_gain,
+                   'thrust_effectiveness': gains.thrust_gain}
+        if self.odometry:
+            speed = abs(float(self.odometry[next(reversed(self.odometry))][3]))
+            figures['turning_radius_m'] = float(turning_radius(
+                speed, self.settings.vehicle,
+                adapted_actuators(self.settings.actuators, gains)))
+        return figures
 
 
 def _wrench_problem(tau: np.ndarray):

@@ -66,6 +66,10 @@ _DESCRIPTIONS = {
     'estimator.current_model': 'estimator: predict with the model of relative motion in the '
                                'current the laws use (their estimate or input); false: still '
                                'water',
+    'estimator.innovation_gate': 'estimator: shorten the time constants of a channel whose '
+                                 'innovations exceed their expected size (online adaptation)',
+    'estimator.innovation_sigma': 'estimator: expected 1-sigma odometry noise of heading '
+                                  '[rad], u, v [m/s], r [rad/s] (the innovation gate)',
     'fbar_form': 'beta-double-dot model: chain (corrected, PAPER_NOTES erratum 1) or paper',
     'current.estimator': 'current estimate when no input is fresh: observer (on the odometry '
                          'and the commands) or none (the paper laws)',
@@ -106,7 +110,9 @@ def controller_specs(defaults: ControllerConfig = ControllerConfig()) -> List[Pa
     specs = []
     for name, value in values.items():
         low, high = (None, None)
-        if name.split('.')[0] in ('dp', 'waypoint', 'bounds', 'lemma1', 'estimator', 'ilos'):
+        if isinstance(value, list):
+            pass    # estimator.innovation_sigma: each entry validated by the core
+        elif name.split('.')[0] in ('dp', 'waypoint', 'bounds', 'lemma1', 'estimator', 'ilos'):
             low, high = 0.0, 1e6
         elif name in ('current.bandwidth', 'current.damping', 'current.max_speed',
                       'current.bound_speed'):
