@@ -14,7 +14,9 @@ Semantics, as Nav2's waypoint follower and navigator have them:
   finite, at most :data:`~auv_smc_ros.core.guidance.waypoints.MAX_WAYPOINTS` way-points,
   ``goal_index`` in range, no behaviour tree) by
   :func:`~auv_smc_ros.core.guidance.goal_plan.plan_goal`; a refused goal is rejected and the
-  reason logged (the action protocol carries none) and counted in ``refused_goals``. The
+  reason logged (the action protocol carries none) and counted in ``refused_goals``. A
+  FollowWaypoints goal too large by its count is refused before rclpy converts its poses to
+  Python objects (:mod:`~auv_smc_ros.nodes.goal_size_guard`). The
   orientation of the poses is ignored (the vehicle controls its position).
 * **execution**: an accepted goal becomes the supervisor's mission; FollowWaypoints' feedback
   is ``current_waypoint`` (the index in the goal's ``poses``, ``goal_index`` and
@@ -50,6 +52,7 @@ from typing import Any, Optional
 from auv_smc_ros.core.guidance.goal_plan import (distance_remaining, estimated_time_remaining,
                                                  goal_reached, GoalPlan, GoalRejected, plan_goal)
 from auv_smc_ros.core.guidance.waypoints import EventKind, MAX_WAYPOINTS
+from auv_smc_ros.nodes.goal_size_guard import BoundedGoalServer, UnconvertedGoal
 from builtin_interfaces.msg import Duration
 import numpy as np
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -87,6 +90,24 @@ def _check_count(count: int, goal_index: int, loops: int) -> None:
                            f'at most {MAX_WAYPOINTS} are accepted')
 
 
+def _count_refusal(count: int, goal_index: int, loops: int) -> Optional[str]:
+    """Return why a FollowWaypoints goal of these sizes is refused (None: it is not)."""
+    try:
+        _check_count(count, goal_index, loops)
+    except GoalRejected as err:
+        return str(err)
+    return None
+
+
+def _server_class(action: str) -> type:
+    """FollowWaypoints: refused by its size before rclpy converts it (goal_size_guard.py)."""
+    return BoundedGoalServer if action == 'follow_waypoints' else ActionServer
+
+
+def _server_options(action: str) -> dict:
+    return {'size_rule': _count_refusal} if action == 'follow_waypoints' else {}
+
+
 def _duration(seconds: float) -> Duration:
     ns = max(int(round(float(seconds) * 1e9)), 0)
     return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
@@ -122,7 +143,7 @@ class Nav2Actions:
         self.last_rejection = ''   #: the reason the last goal was rejected
         self._starting = False
         self.servers = {
-            action: ActionServer(
+            action: _server_class(action)(
                 node, types[action], action,
                 # A partial of a coroutine function is awaited by rclpy (a lambda is not).
                 execute_callback=functools.partial(self._execute, action),
@@ -130,7 +151,7 @@ class Nav2Actions:
                 handle_accepted_callback=functools.partial(self._accepted, action),
                 cancel_callback=lambda handle: CancelResponse.ACCEPT,
                 goal_service_qos_profile=SERVICE_QOS, result_service_qos_profile=SERVICE_QOS,
-                cancel_service_qos_profile=SERVICE_QOS)
+                cancel_service_qos_profile=SERVICE_QOS, **_server_options(action))
             for action in ACTIONS}
         self._cancel_timer = node.create_timer(CANCEL_POLL_PERIOD_S, self._poll_cancel,
                                                clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -144,6 +165,8 @@ class Nav2Actions:
                 raise GoalRejected(f'behavior_tree {goal.behavior_tree!r}: behaviour trees are '
                                    f'not supported (leave it empty)')
             poses, goal_index, loops = [goal.pose], 0, 0
+        elif isinstance(goal, UnconvertedGoal):     # refused by its size, still in C
+            raise GoalRejected(goal.reason)
         else:
             poses, goal_index, loops = goal.poses, goal.goal_index, goal.number_of_loops
             _check_count(len(poses), goal_index, loops)   # before any pose is looked at
