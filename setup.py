@@ -42,17 +42,19 @@ setup(
     description='Sliding-mode DP and way-point tracking of underactuated AUVs (ROS 2 Jazzy).',
     license='Apache-2.0',
     tests_require=['pytest'],
+    # The executables handle SIGINT and SIGTERM before their modules import
+    # (auv_smc_ros/nodes/entry_points.py).
     entry_points={
         'console_scripts': [
-            'simulator = auv_smc_ros.nodes.simulator:main',
-            'controller = auv_smc_ros.nodes.controller:main',
-            'supervisor = auv_smc_ros.nodes.supervisor:main',
-            'managed_controller = auv_smc_ros.nodes.lifecycle:main_controller',
-            'managed_supervisor = auv_smc_ros.nodes.lifecycle:main_supervisor',
-            'allocator = auv_smc_ros.nodes.allocator:main',
-            'trial = auv_smc_ros.nodes.trial:main',
-            'recorder = auv_smc_ros.nodes.recorder:main',
-            'player = auv_smc_ros.nodes.player:main',
+            'simulator = auv_smc_ros.nodes.entry_points:simulator',
+            'controller = auv_smc_ros.nodes.entry_points:controller',
+            'supervisor = auv_smc_ros.nodes.entry_points:supervisor',
+            'managed_controller = auv_smc_ros.nodes.entry_points:managed_controller',
+            'managed_supervisor = auv_smc_ros.nodes.entry_points:managed_supervisor',
+            'allocator = auv_smc_ros.nodes.entry_points:allocator',
+            'trial = auv_smc_ros.nodes.entry_points:trial',
+            'recorder = auv_smc_ros.nodes.entry_points:recorder',
+            'player = auv_smc_ros.nodes.entry_points:player',
         ],
     },
 )

@@ -78,7 +78,8 @@ def node_command(name: str, params: Sequence[str] = ()) -> List[str]:
     files = {'simulator': ('remus100.yaml', 'simulator.yaml'),
              'supervisor': ('supervisor.yaml',),
              'controller': ('remus100.yaml', 'controller.yaml')}[name]
-    args = [sys.executable, '-m', f'auv_smc_ros.nodes.{name}', '--ros-args']
+    # As ros2 run starts it: the entry point handles stop signals before the imports.
+    args = [sys.executable, '-m', 'auv_smc_ros.nodes.entry_points', name, '--ros-args']
     for file in files:
         args += ['--params-file', str(CONFIG / file)]
     if name != 'simulator':

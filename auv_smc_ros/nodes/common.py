@@ -12,6 +12,7 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 from auv_smc_ros.core.errors import ConfigError, InputError, one_line
 from auv_smc_ros.core.resources import load_yaml
+from auv_smc_ros.nodes import entry_points
 from auv_smc_ros.nodes.conversions import odometry_fields, time_to_ns
 from auv_smc_ros.nodes.environment import dds_defaults
 import rclpy
@@ -209,13 +210,15 @@ class StopSignals:
     ends with an error. Here the handler only sets :attr:`requested`; the loop of
     :func:`run_node` finishes the callback in progress, leaves, destroys the node and shuts
     rclpy down. A second signal raises KeyboardInterrupt (a callback that hangs can still be
-    interrupted). Installed only in the main thread (Python's rule); elsewhere inert.
+    interrupted). Installed only in the main thread (Python's rule); elsewhere inert. A signal
+    that came while an entry point imported the node's modules
+    (:func:`~auv_smc_ros.nodes.entry_points.pending`) is a request already made.
     """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
     def __init__(self) -> None:
-        self.requested: Optional[int] = None
+        self.requested: Optional[int] = entry_points.pending()
         self._previous: Dict[int, object] = {}
         if threading.current_thread() is threading.main_thread():
             for number in self.SIGNALS:
@@ -258,6 +261,8 @@ def run_node(name: str, description: str, make_node: Callable[[], Node],
     sources = f' (parameters from --params-file {", ".join(files)} and -p)' if files else ''
     stop = StopSignals()
     try:
+        if stop.requested is not None:
+            return 0    # stopped before the node started (entry_points.py)
         return _run(name, description, make_node, argv, specs, sources, stop)
     except KeyboardInterrupt:
         return 0   # a second signal, or one before the handlers were installed
