@@ -68,7 +68,7 @@ def test_batch_run_equals_the_single_simulate_run(near_dp, tmp_path):
         metrics_file = tmp_path / f'{seed}.json'
         assert main(['simulate', '--scenario', str(near_dp), '--uncertainty', '0.2', '--seed',
                      str(seed), '--disturbance', 'case2', '--json', str(metrics_file)]
-                    + FAST) == 0
+                    + FAST) == (0 if batch['reached'] else 1)    # 1: NOT reached
         _assert_metrics_equal(batch, json.loads(metrics_file.read_text()))
     # The campaign's scenario is exactly the single run's (same timing and plant).
     assert config.scenario_for(load_scenario(near_dp), DisturbanceCase.CASE2) == scenario
@@ -83,7 +83,7 @@ def test_actuator_limits_apply_to_every_run_as_to_the_single_run(near_dp, tmp_pa
         metrics_file = tmp_path / f'{seed}.json'
         assert main(['simulate', '--scenario', str(near_dp), '--uncertainty', '0.2', '--seed',
                      str(seed), '--disturbance', 'case1', '--max-yaw-torque', '3',
-                     '--json', str(metrics_file)] + FAST) == 0
+                     '--json', str(metrics_file)] + FAST) == (0 if batch['reached'] else 1)
         _assert_metrics_equal(batch, json.loads(metrics_file.read_text()))
     scenario = config.scenario_for(load_scenario(near_dp), DisturbanceCase.CASE1)
     assert scenario.limits.max_yaw_torque == 3.0 and math.isinf(scenario.limits.max_surge_force)

@@ -112,7 +112,7 @@ def test_option_errors_and_the_simulate_option(capsys, tmp_path):
     assert len(cells) == 4 and cells[0].scenario.plant_mismatch.value == 'lag'
     path = tmp_path / 'run.json'
     assert main(['simulate', '--scenario', 'ros_dp', '--duration', '2', '--seed', '3',
-                 '--plant-mismatch', 'thrust', '--json', str(path)]) == 0
+                 '--plant-mismatch', 'thrust', '--json', str(path)]) == 1   # 2 s: NOT reached
     assert 'plant mismatch thrust (seed 3): thrust_gain' in capsys.readouterr().out
     data = json.loads(path.read_text())
     assert data['plant_mismatch']['family'] == 'thrust'

@@ -81,7 +81,7 @@ def waypoint_run(tmp_path_factory):
     csv, metrics = out / 'wp.csv', out / 'wp.json'
     assert main(['simulate', '--scenario', 'paper_waypoints', '--duration', '20',
                  '--control-period', '0.01', '--trajectory', str(csv),
-                 '--json', str(metrics)]) == 0
+                 '--json', str(metrics)]) == 1     # 20 s: NOT reached, the outputs written
     return csv, json.loads(metrics.read_text()), np.loadtxt(csv, delimiter=',', skiprows=1)
 
 
@@ -320,7 +320,7 @@ def test_a_6dof_run_gets_depth_png_from_its_trajectory_csv(tmp_path, capsys):
     for name, duration, actuated in (('ros_3d', '20', False), ('remus_dive_survey', '40', True)):
         csv, out = tmp_path / f'{name}.csv', tmp_path / name
         assert main(['simulate', '--scenario', name, '--duration', duration,
-                     '--trajectory', str(csv)]) == 0
+                     '--trajectory', str(csv)]) == 1   # NOT reached in 20 / 40 s
         assert main(['plot', str(csv), '--out', str(out), '--scenario', name]) == 0
         printed = [Path(p) for p in capsys.readouterr().out.split() if p.endswith('.png')]
         assert printed[-1] == out / 'depth.png' and printed[:5] == [out / f'{n}.png'

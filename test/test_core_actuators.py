@@ -250,7 +250,7 @@ def test_simulate_cli_takes_actuators(tmp_path, capsys):
     csv = tmp_path / 'run.csv'
     code = main(['simulate', '--scenario', 'ros_dp', '--actuators', 'remus', '--duration', '5',
                  '--json', str(out), '--trajectory', str(csv)])
-    assert code == 0
+    assert code == 1   # 5 s: NOT reached (exit 1), the outputs written
     text = capsys.readouterr().out
     assert 'rudder saturated' in text
     import json

@@ -180,7 +180,7 @@ def test_simulate_plant_6dof_writes_the_depth_metrics_and_columns(tmp_path, caps
     from auv_smc_ros.commands import main
     path, csv = tmp_path / 'run.json', tmp_path / 'run.csv'
     assert main(['simulate', '--scenario', 'ros_waypoints', '--plant', '6dof', '--duration',
-                 '12', '--json', str(path), '--trajectory', str(csv)]) == 0
+                 '12', '--json', str(path), '--trajectory', str(csv)]) == 1   # 12 s: NOT reached
     out = capsys.readouterr().out
     assert '  depth: error on level legs ' in out and '  attitude: max |pitch| ' in out
     import json
@@ -194,7 +194,7 @@ def test_simulate_plant_6dof_writes_the_depth_metrics_and_columns(tmp_path, caps
     assert header[:12] == ['time', 'x', 'y', 'psi', 'u', 'v', 'r', 'tau_u', 'tau_r', 'e',
                            'beta', 'sigma'] and tuple(header[12:]) == DEPTH_COLUMNS
     assert main(['simulate', '--scenario', 'ros_waypoints', '--duration', '1', '--json',
-                 str(path)]) == 0
+                 str(path)]) == 1    # 1 s: NOT reached
     assert 'max_abs_pitch_deg' not in json.loads(path.read_text())
 
 

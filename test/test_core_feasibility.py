@@ -277,7 +277,7 @@ def test_simulate_refuses_with_one_line_per_way_point_and_exit_2(capsys):
     code = main(['simulate', '--scenario', 'paper_waypoints', '--actuators', 'remus',
                  '--actuator-model', 'remus100_actuators_fossen', '--duration', '1',
                  '--control-period', '0.01', '--infeasible', 'adapt'])
-    assert code == 0
+    assert code == 1   # flown (adapted), 1 s: NOT reached
     err = capsys.readouterr().err
     assert 'adapted: acceptance_radius 1 -> 4.40 m, final_radius 0.5 -> 0.78 m' in err
 

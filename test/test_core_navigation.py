@@ -180,14 +180,14 @@ def test_the_loop_reads_the_odometry_and_the_metrics_the_truth():
 def test_simulate_command_takes_the_navigation_options(tmp_path, capsys):
     out = tmp_path / 'dp.json'
     assert main(['simulate', '--scenario', 'ros_dp', '--duration', '5', '--navigation', 'low',
-                 '--navigation-seed', '3', '--json', str(out)]) == 0
+                 '--navigation-seed', '3', '--json', str(out)]) == 1   # 5 s: NOT reached
     assert 'chattering' in capsys.readouterr().out
     assert main(['simulate', '--scenario', 'ros_dp', '--navigation', 'low',
                  '--navigation-seed', '-1']) == 2
     err = capsys.readouterr().err.strip()
     assert err.count('\n') == 0 and 'navigation.seed' in err and '-1' in err
     assert main(['simulate', '--scenario', 'paper_dp', '--duration', '1', '--navigation',
-                 'medium']) == 0          # 20 Hz divides a 1 kHz loop
+                 'medium']) == 1          # 20 Hz divides a 1 kHz loop (1 s: NOT reached)
 
 
 def test_campaign_runs_are_the_single_runs_of_their_seed_with_navigation():

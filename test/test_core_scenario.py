@@ -89,7 +89,7 @@ def test_simulate_command_writes_json_and_csv(tmp_path, capsys):
                  '--control-period', '0.01', '--disturbance', 'case1',
                  '--uncertainty', '0.2', '--seed', '5', '--json', str(json_path),
                  '--trajectory', str(csv_path)])
-    assert code == 0
+    assert code == 1   # 12 s: NOT reached (exit 1), the outputs written
     out = capsys.readouterr().out
     assert 'paper_waypoints' in out and 'way-point switches' in out
     metrics = json.loads(json_path.read_text())
@@ -122,7 +122,7 @@ def test_fbar_form_option_changes_the_run(tmp_path):
     for form in ('chain', 'paper'):
         path = tmp_path / f'{form}.json'
         assert main(['simulate', '--scenario', 'paper_dp', '--duration', '5',
-                     '--fbar-form', form, '--json', str(path)]) == 0
+                     '--fbar-form', form, '--json', str(path)]) == 1   # 5 s: NOT reached
         paths.append(json.loads(Path(path).read_text()))
     assert paths[0]['control_energy'] != paths[1]['control_energy']
 

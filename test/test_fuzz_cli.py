@@ -210,7 +210,7 @@ def check(argv, status, out, err, outputs):
         lines = [line for line in err.splitlines()
                  if _ERROR_LINE.search(line) and not line.startswith('[')]
         assert len(lines) == 1, f'{where}: {len(lines)} error lines:\n{err[-2000:]}'
-        if status == 1 and argv[0] == 'mission' and 'NOT reached' in lines[0]:
+        if status == 1 and argv[0] in ('mission', 'simulate') and 'NOT reached' in lines[0]:
             return   # a run flown but not reached: its outputs are complete and kept
         left = list(outputs.rglob('*')) if outputs.exists() else []
         assert not [p for p in left if p.is_file()], f'{where}: left {left}'

@@ -4,14 +4,16 @@ import argparse
 from pathlib import Path
 
 from auv_smc_ros.commands.options import (
-    add_mismatch_arguments, add_scenario_arguments, format_summary, scenario_from_args,
-    write_json)
-from auv_smc_ros.core.errors import warn
+    add_mismatch_arguments, add_scenario_arguments, format_summary, not_reached,
+    scenario_from_args, write_json)
+from auv_smc_ros.core.errors import RunError, warn
 from auv_smc_ros.core.resources import atomic_output
 from auv_smc_ros.core.simulation.depth_trajectory import run_metrics
 
 NAME = 'simulate'
 HELP = 'closed-loop offline run of a scenario'
+EPILOG = ('exit status: 0 the run reached its goal; 1 it did not (one line says why; the summary, '
+          '--json and --trajectory are written all the same) or it failed; 2 unusable input.')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -41,4 +43,6 @@ def main(args: argparse.Namespace) -> int:
     if args.trajectory is not None:
         with atomic_output(args.trajectory, 'trajectory') as temporary:
             trajectory.to_csv(temporary)
+    if not metrics['reached']:     # the outputs are written: then exit status 1
+        raise RunError(not_reached(scenario.name, scenario.duration, metrics))
     return 0
