@@ -13,6 +13,7 @@ from auv_smc_ros.core.scenario.files import config_dir
 from auv_smc_ros.core.simulation.depth_trajectory import (DEPTH_COLUMNS, DepthTrajectory,
                                                           run_metrics)
 from auv_smc_ros.core.simulation.metrics import trajectory_metrics
+import numpy as np
 import pytest
 import yaml
 
@@ -151,6 +152,21 @@ def test_ros_3d_flies_its_depths_and_holds_the_goal_at_depth_by_loitering():
     assert metrics['pitch_saturated_fraction'] == 0.0
     for name in ('switch_times', 'time_to_ball', 'final_distance'):
         assert metrics[name] == trajectory_metrics(run)[name]
+
+
+def test_the_loiter_goes_on_with_the_final_legs_glide_in_a_following_current():
+    # A 0.3 m/s current towards 0 deg follows the vehicle onto the loiter circle (2.75 m still
+    # to dive there): a glide restarted at a level slope pitched it to 33.1 deg.
+    run = load_scenario('ros_3d').with_overrides(current=(0.3, 0.0)).run()
+    six = run.sixdof
+    begins = int(np.argmax(six.loitering))
+    assert begins > 0
+    before, after = begins - 1, begins
+    assert abs(six.depth_reference[after] - six.depth_reference[before]) < 0.01
+    assert abs(six.depth_slope[after] - six.depth_slope[before]) < 0.01
+    assert six.depth_slope[before] > 0.1           # still gliding down at the loiter's start
+    metrics = run_metrics(run)
+    assert metrics['reached'] and metrics['max_abs_pitch_deg'] <= 30.0
 
 
 def test_stopped_at_the_goal_the_buoyant_vehicle_rises():

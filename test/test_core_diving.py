@@ -5,9 +5,9 @@ import math
 from auv_smc_ros.core.control.diving import (diving_law, DivingGains, DivingMode, flight_path,
                                              smoothstep)
 from auv_smc_ros.core.errors import ConfigError
-from auv_smc_ros.core.guidance.depth import (glide_length, glide_profile, GlidePath,
-                                             hold_reference, leg_points, leg_reference,
-                                             short_legs)
+from auv_smc_ros.core.guidance.depth import (along_track, glide_length, glide_profile,
+                                             glide_reference, GlidePath, hold_reference,
+                                             leg_points, leg_reference, short_legs)
 from auv_smc_ros.core.model.sixdof import plant_step, SixDofPlant
 from auv_smc_ros.core.model.sixdof_vehicle import SixDofVehicle
 import numpy as np
@@ -50,6 +50,17 @@ def test_a_leg_reference_follows_the_along_track_distance():
     assert leg_reference((20.0, 0.0), (0.0, 1.5), start, end, PATH).path_angle(1.5) == 0.0
     assert leg_reference((90.0, 0.0), (1.5, 0.0), start, end, PATH).depth == 10.0  # exactly
     assert leg_reference((3.0, 4.0), (1.0, 0.0), end, end, PATH) == hold_reference(10.0)
+
+
+def test_a_glide_goes_on_along_any_path_from_its_along_track_distance():
+    start, end = (0.0, 0.0, 2.0), (30.0, 40.0, 12.0)       # a 50 m leg, 10 m down
+    for position in ((0.0, 0.0), (12.0, 9.0), (-3.0, 4.0), (21.0, 28.0), (60.0, 80.0)):
+        s = along_track(position, start, end)
+        assert s == pytest.approx((position[0] * 30.0 + position[1] * 40.0) / 50.0)
+        leg = leg_reference(position, (0.9, 1.2), start, end, PATH)
+        assert glide_reference(s, 2.0, 12.0, leg.along_rate, PATH) == leg
+    assert along_track((3.0, 4.0), end, end) == math.inf
+    assert glide_reference(math.inf, 2.0, 12.0, 0.5, PATH).depth == 12.0
 
 
 def test_legs_and_short_legs_of_a_mission():

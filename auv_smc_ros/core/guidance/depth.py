@@ -178,9 +178,40 @@ def leg_reference(position: Sequence[float], velocity: Sequence[float],
     tx, ty = dx / length, dy / length
     s = (float(position[0]) - float(start[0])) * tx + (float(position[1]) - float(start[1])) * ty
     s_dot = float(velocity[0]) * tx + float(velocity[1]) * ty
+    return glide_reference(s, z0, z1, s_dot, path)
+
+
+def glide_reference(s: float, z0: float, z1: float, along_rate: float,
+                    path: GlidePath) -> DepthReference:
+    """
+    Return the reference (G1) of a glide from ``z0`` to ``z1`` [m] at distance ``s`` along it.
+
+    ``s`` [m] is measured along the leg (:func:`leg_reference`) or along the arc flown (the
+    loiter's helix, :func:`along_track`); ``along_rate`` is ds/dt [m/s]. Exactly ``z1`` once
+    ``s`` is past :func:`glide_length`.
+    """
     offset, slope, curvature = glide_profile(s, z1 - z0, path)
     depth = z1 if s >= glide_length(z1 - z0, path) else z0 + offset   # exactly z1 once level
-    return DepthReference(depth, slope, curvature, s_dot, z1)
+    return DepthReference(depth, slope, curvature, float(along_rate), z1)
+
+
+def along_track(position: Sequence[float], start: Sequence[float],
+                end: Sequence[float]) -> float:
+    """
+    Return the along-track distance ``s`` [m] of a horizontal position on the leg start -> end.
+
+    ``(p - p0) . t`` with ``t`` the leg's unit direction; ``inf`` for a leg shorter than
+    :data:`MIN_LEG_LENGTH` (its reference is its end depth at once, as :func:`leg_reference`'s).
+    Where a loiter at the goal continues the final leg's glide along its circle (a helix with
+    the leg's depth, slope and curvature at the instant the loiter begins).
+    """
+    dx, dy = float(end[0]) - float(start[0]), float(end[1]) - float(start[1])
+    length = math.hypot(dx, dy)
+    if length < MIN_LEG_LENGTH:
+        return math.inf
+    tx, ty = dx / length, dy / length    # as leg_reference's: the same s, bit for bit
+    return ((float(position[0]) - float(start[0])) * tx
+            + (float(position[1]) - float(start[1])) * ty)
 
 
 def leg_points(start: Sequence[float], waypoints: Sequence[Sequence[float]],
@@ -221,5 +252,6 @@ def short_legs(start: Sequence[float], waypoints: Sequence[Sequence[float]],
     return found
 
 
-__all__ = ['DepthReference', 'glide_length', 'glide_profile', 'GlidePath', 'hold_reference',
-           'leg_points', 'leg_reference', 'MIN_LEG_LENGTH', 'MIN_SPEED', 'short_legs']
+__all__ = ['along_track', 'DepthReference', 'glide_length', 'glide_profile', 'glide_reference',
+           'GlidePath', 'hold_reference', 'leg_points', 'leg_reference', 'MIN_LEG_LENGTH',
+           'MIN_SPEED', 'short_legs']

@@ -21,10 +21,13 @@ law as it is (a buoyant vehicle then rises); ``loiter``, the DP law approaching 
 the loiter speed (its ``steerage_speed`` raised to it: the fin DP's approach, so the diving law
 keeps its authority up to the ball) and, from the instant the vehicle first
 enters the final ball (eps_n + the ball tolerance), the way-point law at the loiter speed towards
-the aim point of :func:`~auv_smc_ros.core.guidance.station.loiter_aim`, and the depth reference
-glides from the reference depth the loiter began at to the goal's along the arc flown on the
-circle (:func:`~auv_smc_ros.core.guidance.depth.glide_profile` of the arc length: a helix at
-the glide angle), then holds it.
+the aim point of :func:`~auv_smc_ros.core.guidance.station.loiter_aim`, and the final leg's
+glide goes on along the arc flown on the circle (:func:`~auv_smc_ros.core.guidance.depth.
+glide_reference` of the leg's along-track distance where the loiter began plus the arc length:
+a helix at the glide angle, its depth, slope and curvature continuous with the leg's), then
+holds the goal's depth. (A glide restarted at the loiter from a level slope ramped the path
+angle back to the glide's at 7.7 deg/s as the vehicle turned onto the circle: in a following
+current it pitched to 33 deg, docs/usage.md, "Depth".)
 
 Actuators: ideal (the plant takes the three demands), or the REMUS propeller, rudder and stern
 planes (``plant.actuators``): the demands go through
@@ -45,7 +48,7 @@ from auv_smc_ros.core.control.current_observer import clip_speed, CurrentTracker
 from auv_smc_ros.core.control.diving import diving_law, DivingGains
 from auv_smc_ros.core.control.smc import waypoint_control
 from auv_smc_ros.core.errors import ConfigError, RunError
-from auv_smc_ros.core.guidance.depth import (DepthReference, glide_length, glide_profile,
+from auv_smc_ros.core.guidance.depth import (along_track, DepthReference, glide_reference,
                                              GlidePath, leg_points, leg_reference)
 from auv_smc_ros.core.guidance.los import IlosTracker
 from auv_smc_ros.core.guidance.station import loiter_aim, Station
@@ -184,17 +187,17 @@ class _Loop:
                                 self.baseline, t)
 
     def _loiter_reference(self, state: tuple) -> DepthReference:
-        """Return the loiter's depth reference: the glide along the arc flown, then a hold."""
-        if self.last_xy is None:                         # the loiter begins
-            self.arc_start, self.arc = self.depth_reference, 0.0
+        """Return the loiter's depth reference: the final leg's glide along the arc, then z_n."""
+        mission = self.mission
+        if self.last_xy is None:   # the loiter begins where the final leg's glide is
+            a, b = leg_points(self.start, mission.mission.waypoints, mission.depths,
+                              self.supervisor.sigma)
+            self.arc_start, self.arc = a[2], max(along_track(state[:2], a, b), 0.0)
         else:
             self.arc += math.hypot(state[0] - self.last_xy[0], state[1] - self.last_xy[1])
         self.last_xy = (state[0], state[1])
-        goal, glide = self.mission.depths[-1], self.mission.glide
-        change = goal - self.arc_start
-        offset, slope, curvature = glide_profile(self.arc, change, glide)
-        depth = goal if self.arc >= glide_length(change, glide) else self.arc_start + offset
-        return DepthReference(depth, slope, curvature, math.hypot(*_velocity_ne(state)), goal)
+        return glide_reference(self.arc, self.arc_start, mission.depths[-1],
+                               math.hypot(*_velocity_ne(state)), mission.glide)
 
     def command(self, t: float, x: np.ndarray):
         """Return ``(tau (3,), sigma, law output, diving output, reference)`` at t."""
