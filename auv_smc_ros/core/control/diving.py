@@ -60,6 +60,7 @@ class DivingMode(enum.IntEnum):
 
     DEPTH = 1        #: depth through pitch (D2)-(D5)
     PITCH_HOLD = 2   #: too slow for depth control: level pitch held
+    SURFACE = 3      #: off: a failed goal surfaces (:mod:`~auv_smc_ros.core.guidance.failure`)
 
 
 def _positive(name: str, value, allow_zero: bool = False) -> float:

@@ -13,6 +13,7 @@ from collections import deque
 from typing import Deque, List, Optional, Sequence, Tuple
 
 from auv_smc_ros.core.guidance import sigma_rule
+from auv_smc_ros.core.guidance.failure import surfacing
 from auv_smc_ros.core.guidance.sigma_rule import (event_capacity, EVENT_FIELDS, rule_parameters,
                                                   S_AIM_X, S_AIM_Y, S_AIMING, S_APPROACHES,
                                                   S_FAILED, S_SIGMA, STATE_SIZE)
@@ -163,8 +164,13 @@ class WaypointSupervisor:
 
     @property
     def failed(self) -> bool:
-        """Return True once the goal has been given up; the vehicle then holds."""
+        """Return True once the goal has been given up; the vehicle then holds or surfaces."""
         return self._state[S_FAILED] != 0.0
+
+    @property
+    def surfacing(self) -> bool:
+        """Tell whether the goal has failed with ``mission.on_failure: surface``."""
+        return surfacing(self.mission.on_failure, self.failed)
 
 
 def trajectory_sigma(sigma: int, supervisor: WaypointSupervisor) -> int:

@@ -29,7 +29,8 @@ the final point p_n, which has no next point and whose DP law may take the vehic
 So every *failed approach* of the current point is counted too: the distance grew by
 ``recede_margin`` after a closest approach outside the point's ball (eps_i, or eps_n +
 BALL_TOLERANCE for p_n), and after ``max_failed_approaches`` consecutive ones the goal is
-declared **failed**: the plan becomes empty and the vehicle holds (zero command). Entering the
+declared **failed**: the plan becomes empty and the vehicle holds (zero command), or surfaces
+(``Mission.on_failure``, :mod:`~auv_smc_ros.core.guidance.failure`). Entering the
 ball resets the count (and leaving it again starts no failed approach until the vehicle has
 turned back towards the point); ``max_failed_approaches: 0`` neither counts nor fails.
 
@@ -65,6 +66,7 @@ from typing import NamedTuple, Sequence
 
 from auv_smc_ros.core.bounds import MAX_POSITION
 from auv_smc_ros.core.errors import ConfigError, parse_choice
+from auv_smc_ros.core.guidance.failure import FailureAction
 import numpy as np
 
 #: Largest number of way-points a mission accepts (bounds message sizes and memory).
@@ -175,6 +177,9 @@ class Mission:
         eps_i on the true state. Fly-by passing only.
     passing : Passing or str
         ``fly_by`` (default, the paper) or ``fly_over`` (module notes).
+    on_failure : FailureAction or str
+        What a failed goal does: ``hold`` (default) or ``surface``
+        (:mod:`~auv_smc_ros.core.guidance.failure`).
 
     """
 
@@ -185,6 +190,7 @@ class Mission:
     ball_window: float = 0.0
     ball_margin: float = 0.0
     passing: Passing = Passing.FLY_BY
+    on_failure: FailureAction = FailureAction.HOLD
 
     def __post_init__(self) -> None:
         """Validate shape, finiteness and radii; store a read-only copy of the points."""
@@ -223,6 +229,7 @@ class Mission:
         object.__setattr__(self, 'ball_margin', value)
         object.__setattr__(self, 'passing', Passing.parse(self.passing))
         check_passing(self.passing, value)
+        object.__setattr__(self, 'on_failure', FailureAction.parse(self.on_failure))
         points.setflags(write=False)
         object.__setattr__(self, 'waypoints', points)
 
@@ -234,12 +241,14 @@ class Mission:
                 and self.acceptance_radius == other.acceptance_radius
                 and self.final_radius == other.final_radius and self.rule == other.rule
                 and self.ball_window == other.ball_window
-                and self.ball_margin == other.ball_margin and self.passing is other.passing)
+                and self.ball_margin == other.ball_margin and self.passing is other.passing
+                and self.on_failure is other.on_failure)
 
     def __hash__(self) -> int:
-        """Hash the way-points' bytes, the radii, the rule, the ball test and the passing."""
+        """Hash the way-points' bytes, the radii, the rule, the ball test, passing, failure."""
         return hash((self.waypoints.tobytes(), self.acceptance_radius, self.final_radius,
-                     self.rule, self.ball_window, self.ball_margin, self.passing))
+                     self.rule, self.ball_window, self.ball_margin, self.passing,
+                     self.on_failure))
 
     @property
     def n(self) -> int:

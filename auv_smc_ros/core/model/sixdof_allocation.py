@@ -112,4 +112,24 @@ def allocate_sixdof(state: tuple, tau_u: float, tau_q: float, tau_r: float, a,
                             rpm != wanted, rudder_saturated, stern_saturated)
 
 
-__all__ = ['allocate_sixdof', 'SixDofAllocation', 'water_velocity']
+def surface_allocation(state: tuple, a, v_north: float = 0.0,
+                       v_east: float = 0.0) -> SixDofAllocation:
+    """
+    Return the commands of a vehicle sent to the surface: no thrust, the planes to rise.
+
+    The propeller stopped (0 rpm), the rudder neutral and the stern planes at their limit in
+    the sense of a nose-up moment (``sign(M_uuds) delta_max``); what they deliver at the
+    (measured) state and the declared current [m/s] as :func:`allocate_sixdof` reports it
+    (a stopped propeller's thrust is 0; the planes' drag is not compensated). The stern planes
+    count as saturated (at their limit on purpose). A failed goal with ``on_failure: surface``
+    (:mod:`~auv_smc_ros.core.guidance.failure`).
+    """
+    u_r, _, w_r = water_velocity(state, v_north, v_east)
+    q_s = scalar.fin_speed_squared(u_r, w_r - a[scalar.A_XSTERN] * state[10])
+    stern = math.copysign(a[scalar.A_SMAX], a[scalar.A_MUUDS])
+    drag = abs(a[scalar.A_ZUUDS]) * abs(q_s) * stern * stern
+    return SixDofAllocation(0.0, 0.0, stern, -drag, a[scalar.A_MUUDS] * q_s * stern, 0.0,
+                            False, False, True)
+
+
+__all__ = ['allocate_sixdof', 'SixDofAllocation', 'surface_allocation', 'water_velocity']

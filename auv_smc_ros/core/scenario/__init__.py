@@ -8,7 +8,8 @@ A scenario file is YAML (see ``config/scenarios/paper_dp.yaml``)::
     mission: {waypoints: [[8, 10]], acceptance_radius: 1.0, final_radius: 0.5,
               capture_line: true, slip_radius: 0, recede_margin: 1.0,
               max_failed_approaches: 3,   # the missed-way-point rule (optional keys)
-              ball_window: 0, ball_margin: 0, passing: fly_by}   # the ball test (optional)
+              ball_window: 0, ball_margin: 0, passing: fly_by,   # the ball test (optional)
+              on_failure: hold}   # or surface: what a failed goal does (optional)
     controller:
       dp: {k: 1, c1: 0.5, c2: 1, W1: 1, W2: 1.5, phi: 0.001}
       waypoint: {u_d: 0.5, c: 0.5, W1: 1, W2: 0.25, phi: 0.01}

@@ -14,6 +14,7 @@ from typing import Any, Optional, Union
 from auv_smc_ros.core.control.tuning import Tuning
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.estimation.navigation import parse_navigation
+from auv_smc_ros.core.guidance.failure import FailureAction
 from auv_smc_ros.core.guidance.feasibility import InfeasiblePolicy
 from auv_smc_ros.core.guidance.geodetic import Datum, to_local
 from auv_smc_ros.core.guidance.waypoints import Mission
@@ -38,12 +39,15 @@ def scenario_to_mapping(scenario: Scenario) -> dict:
     Return a scenario-file mapping that :func:`parse_scenario` turns back into ``scenario``.
 
     The ``depth`` section is written for a 6-DOF scenario, or when it differs from the defaults;
-    ``plant`` and ``plant_mismatch`` only when set (the mappings of the 3-DOF scenarios without a
-    family, and so the run logs and campaign fingerprints, are as before).
+    ``plant``, ``plant_mismatch`` and ``mission.on_failure`` only when set (the mappings of
+    the 3-DOF scenarios without a family, and so the run logs and campaign fingerprints, are
+    as before).
     """
     waypoints = scenario.mission.waypoints.tolist()
     if scenario.depths is not None:
         waypoints = [[x, y, z] for (x, y), z in zip(waypoints, scenario.depths)]
+    on_failure = {} if scenario.mission.on_failure is FailureAction.HOLD \
+        else {'on_failure': scenario.mission.on_failure.value}
     mismatch = {} if scenario.plant_mismatch is PlantMismatch.NONE \
         else {'plant_mismatch': scenario.plant_mismatch.value}
     mapping = {
@@ -56,7 +60,7 @@ def scenario_to_mapping(scenario: Scenario) -> dict:
                     'ball_window': scenario.mission.ball_window,
                     'ball_margin': scenario.mission.ball_margin,
                     'passing': scenario.mission.passing.value,
-                    **miss_rule_to_mapping(scenario.mission.rule)},
+                    **miss_rule_to_mapping(scenario.mission.rule), **on_failure},
         'controller': controller_to_mapping(scenario.controller),
         'simulation': {'duration': float(scenario.duration),
                        'control_period': float(scenario.control_period),
@@ -147,7 +151,8 @@ def parse_scenario(data: Any, source: str = '<scenario>', base: Optional[Path] =
         mission = Mission(points[:, :2],
                           m.number('acceptance_radius', 1.0), m.number('final_radius', 0.5),
                           parse_miss_rule(m), m.number('ball_window', 0.0),
-                          m.number('ball_margin', 0.0), m.get('passing', 'fly_by'))
+                          m.number('ball_margin', 0.0), m.get('passing', 'fly_by'),
+                          m.get('on_failure', 'hold'))
         m.finish()
         controller = parse_controller(top.get('controller'), vehicle, source)
         s = top.section('simulation')

@@ -22,6 +22,11 @@ observer takes each new sample once, at its stamp, with the command last applied
 path runs when the controller's estimator is on or the ball test has a window, with the exact
 state as the samples. The plant, the logged state and every metric are the
 true state. Without one, the measurement is the true state at every control instant.
+
+Once the supervisor has declared the goal failed the plan is empty and the command a zero
+wrench (with the REMUS actuators: 0 rpm, the rudder neutral), whatever ``mission.on_failure``
+says: on this plant ``surface`` (no thrust, no yaw moment) is the same command as ``hold``
+(:mod:`~auv_smc_ros.core.guidance.failure`).
 """
 
 from dataclasses import dataclass

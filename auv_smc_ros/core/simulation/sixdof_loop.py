@@ -29,6 +29,12 @@ holds the goal's depth. (A glide restarted at the loiter from a level slope ramp
 angle back to the glide's at 7.7 deg/s as the vehicle turned onto the circle: in a following
 current it pitched to 33 deg, docs/usage.md, "Depth".)
 
+A failed goal (the plan empty) holds: the horizontal laws' zero wrench, the diving law on the
+failed leg's reference; with ``mission.on_failure: surface`` the command is zero instead (ideal
+actuators), or the propeller stopped, the rudder neutral and the stern planes set to rise
+(:func:`~auv_smc_ros.core.model.sixdof_allocation.surface_allocation`), the diving mode
+SURFACE (:mod:`~auv_smc_ros.core.guidance.failure`).
+
 Actuators: ideal (the plant takes the three demands), or the REMUS propeller, rudder and stern
 planes (``plant.actuators``): the demands go through
 :func:`~auv_smc_ros.core.model.sixdof_allocation.allocate_sixdof` at the measured velocity and
@@ -45,7 +51,7 @@ from auv_smc_ros.core.control.command import ActuatorLimits, limit_command
 from auv_smc_ros.core.control.command import control_for_plan
 from auv_smc_ros.core.control.config import ControllerConfig
 from auv_smc_ros.core.control.current_observer import clip_speed, CurrentTracker
-from auv_smc_ros.core.control.diving import diving_law, DivingGains
+from auv_smc_ros.core.control.diving import diving_law, DivingGains, DivingMode
 from auv_smc_ros.core.control.smc import waypoint_control
 from auv_smc_ros.core.errors import ConfigError, RunError
 from auv_smc_ros.core.guidance.depth import (along_track, DepthReference, glide_reference,
@@ -58,7 +64,7 @@ from auv_smc_ros.core.model import sixdof_scalar as scalar
 from auv_smc_ros.core.model.sixdof import (actuated_step, horizontal_state,
                                            initial_actuated_state, plant_step, SixDofPlant,
                                            STATE_SIZE)
-from auv_smc_ros.core.model.sixdof_allocation import allocate_sixdof
+from auv_smc_ros.core.model.sixdof_allocation import allocate_sixdof, surface_allocation
 from auv_smc_ros.core.model.sixdof_vehicle import SixDofVehicle
 from auv_smc_ros.core.simulation.simulate import check_trajectory_memory, substeps
 import numpy as np
@@ -237,8 +243,11 @@ def _actuated(loop: _Loop, t: float, xa: np.ndarray, tau: np.ndarray) -> tuple:
     """Return the allocator's command (3,) and the actuators' log row at t."""
     state = tuple(xa[:STATE_SIZE].tolist())
     a = loop.plant.actuators.coefficients
-    alloc = allocate_sixdof(state, float(tau[0]), float(tau[1]), float(tau[2]), a,
-                            *loop.declared)
+    if loop.supervisor.surfacing:
+        alloc = surface_allocation(state, a, *loop.declared)
+    else:
+        alloc = allocate_sixdof(state, float(tau[0]), float(tau[1]), float(tau[2]), a,
+                                *loop.declared)
     vn, ve = _plant_current(loop.plant, t)
     wrench = scalar.actuator_wrench(state, float(xa[12]), float(xa[13]), float(xa[14]),
                                     loop.plant.vehicle.coefficients, a, vn, ve)
@@ -307,6 +316,8 @@ def simulate_sixdof(mission: DepthMission, controller: ControllerConfig, diving:
     for k in range(rows):
         t = k * control_period
         tau, sigma, out, dive, reference = loop.command(t, x)
+        if loop.supervisor.surfacing:   # the failed goal's on_failure: surface
+            tau, dive = np.zeros(3), dive._replace(tau_q=0.0, mode=int(DivingMode.SURFACE))
         log.record(k, t, x, tau, sigma, out, dive, reference, loop.loitering)
         if xa is not None:
             setpoint, row = _actuated(loop, t, xa, tau)
