@@ -15,6 +15,8 @@
     slip_radius: 0.0           # [m] give up p_i once this close and moving away; 0: off
     recede_margin: 1.0         # [m] growth of the distance that counts as moving away
     max_failed_approaches: 3   # consecutive failed approaches -> goal failed, hold; 0: never
+    on_failure: hold           # a failed goal: hold (zero wrench) or surface (no thrust, the
+                               # stern planes to rise); told to the controller on failure_action
     # Feasibility of every goal (docs/usage.md, "Feasible missions"): the vehicle's envelope
     # (the harness sets it from the scenario: core/guidance/feasibility.py vehicle_envelope);
     # all 0: no check.

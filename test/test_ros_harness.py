@@ -135,6 +135,44 @@ def test_lockstep_with_actuator_limits_equals_offline_and_reruns_from_the_bag(tm
     assert checked.ok and max(checked.max_diff) < 1e-9
 
 
+def test_a_failed_goal_surfaces_through_the_nodes():
+    from dataclasses import replace
+    from auv_smc_ros.core.control.command import ActuatorLimits
+    from auv_smc_ros.nodes import qos
+    from auv_smc_ros.nodes.controller_status import controller_status
+    from std_msgs.msg import String
+    # ros_dp with 0.1 N m of yaw circles beside its goal: one failed approach fails it (43 s).
+    base = load_scenario('ros_dp')
+    mission = replace(base.mission, rule=replace(base.mission.rule, max_failed_approaches=1),
+                      on_failure='surface')
+    scenario = base.with_overrides(mission=mission, limits=ActuatorLimits(0.0, 0.1),
+                                   duration=60.0, control_period=0.05, integration_step=0.05)
+    offline = scenario.run()
+    failed = trajectory_metrics(offline)['goal_failed_time']
+    assert failed == pytest.approx(43.15)
+    actions = []
+    with Harness(scenario) as harness:
+        assert harness.supervisor.settings.on_failure.value == 'surface'
+        harness.monitor.create_subscription(String, 'failure_action',
+                                            lambda msg: actions.append(msg.data),
+                                            qos.LATCHED)
+        result = harness.run()
+        harness.spin_for(0.3)
+        assert result.metrics['goal_failed_time'] == pytest.approx(failed, abs=1e-9)
+        np.testing.assert_allclose(result.state, offline.state[:result.t.size], atol=1e-9)
+        np.testing.assert_allclose(result.tau, offline.tau[:result.t.size], atol=1e-7)
+        assert not np.any(result.tau[result.t >= failed - 1e-9])
+        assert actions[-1] == 'surface' and '' in actions
+        controller = harness.controller
+        assert controller.surfacing and not len(controller.plan)
+        _, message, values = controller_status(controller)
+        assert message.startswith('goal failed: surfacing') and \
+            values['failure_action'] == 'surface'
+        harness.supervisor.cancel_mission('test')      # a cancel is no failure: ''
+        harness.spin_for(0.3)
+        assert actions[-1] == '' and not controller.surfacing
+
+
 def test_missed_way_points_and_a_failed_goal_through_the_nodes():
     from auv_smc_ros.core.control.command import ActuatorLimits
     from diagnostic_msgs.msg import DiagnosticArray

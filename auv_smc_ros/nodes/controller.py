@@ -45,6 +45,10 @@ faster than ``current.max_speed``, another frame) is logged naming the field and
 counted; one older than ``current_input_timeout`` (node clock) is dropped with a WARN on
 /diagnostics and the controller falls back to its own estimate.
 
+A failed goal is an empty plan (a zero wrench: ``surface``'s no thrust and no yaw moment too);
+``failure_action`` (std_msgs/String: '', hold or surface, :mod:`~auv_smc_ros.core.guidance.
+failure`) says which, reported on /diagnostics.
+
 The parameters and their validation are in :mod:`auv_smc_ros.nodes.controller_params`.
 """
 
@@ -52,7 +56,9 @@ from typing import List, Optional, Tuple
 
 from auv_smc_ros.core.control.command import command_for_plan
 from auv_smc_ros.core.control.current_observer import clip_speed, CurrentTracker
+from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.estimation.estimator import StateEstimator
+from auv_smc_ros.core.guidance.failure import FailureAction, surfacing
 from auv_smc_ros.core.guidance.los import IlosTracker
 from auv_smc_ros.core.guidance.points import validate_points
 from auv_smc_ros.core.model.currents import check_earth_vector
@@ -76,6 +82,7 @@ import numpy as np
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import TimeReference
+from std_msgs.msg import String
 from std_srvs.srv import SetBool
 
 
@@ -126,6 +133,9 @@ class ControllerNode(Node):
         self.plan_in_force_pub = self.boundary.publisher(TimeReference, 'plan_in_force',
                                                          qos.STREAM)
         self._plan_changed = False
+        self.failure_action: Optional[FailureAction] = None
+        self.boundary.subscription(String, 'failure_action', self.on_failure_action,
+                                   qos.LATCHED)
         self.boundary.subscription(Path, 'plan', self.on_plan_data, qos.LATCHED, raw=True)
         self.tracker = CurrentTracker(self.settings.config)
         self.baseline = IlosTracker(self.settings.config)   # controller_type: ilos
@@ -217,6 +227,20 @@ class ControllerNode(Node):
         estimate = self.tracker.estimate
         self.current_source = 'observer' if estimate is not None else 'none'
         return estimate
+
+    def on_failure_action(self, msg: String) -> None:
+        """Take what a failed goal does ('': none has failed); refuse an unknown action."""
+        try:
+            self.failure_action = FailureAction.parse(msg.data, 'failure_action.data') \
+                if msg.data else None
+        except ConfigError as err:
+            self._log.error('failure_action', f'{err}; the last one kept')
+
+    @property
+    def surfacing(self) -> bool:
+        """Tell whether the vehicle surfaces: the plan is empty after a failed goal's surface."""
+        return surfacing(self.failure_action, self.failure_action is not None) and \
+            not len(self.plan)
 
     def on_plan_data(self, data: bytes) -> None:
         """Take a serialised plan; deserialise it only when more than its stamp changed."""

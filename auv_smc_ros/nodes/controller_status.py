@@ -27,6 +27,8 @@ def controller_status(node, level=diagnostics.OK,
     mode = ControlMode.HOLD if out is None else ControlMode(int(out.mode))
     if not node.enabled:
         message = message or 'disabled: zero wrench'
+    if node.surfacing:
+        message = message or 'goal failed: surfacing (zero thrust, zero yaw moment)'
     if level == diagnostics.OK and node.rejected_odometry > node.rejections_reported:
         level = diagnostics.WARN
         message = message or f'odometry rejected: {node.last_rejection}'
@@ -43,7 +45,9 @@ def controller_status(node, level=diagnostics.OK,
         level = diagnostics.WARN
         message = message or (f'odometry at {slow:.1f} Hz, slower than the declared '
                               f'{declared:g} Hz')
+    action = node.failure_action
     values = {'mode': mode.name, 'enabled': node.enabled, 'commands': node.commands,
+              'failure_action': '' if action is None else action.value,
               'rejected_odometry': node.rejected_odometry,
               'rejected_plans': node.rejected_plans,
               'nonfinite_commands': node.nonfinite_commands,

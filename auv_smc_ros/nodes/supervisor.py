@@ -22,6 +22,11 @@ duplicate way-points are collapsed with a warning. Odometry that fails
 :func:`~auv_smc_ros.core.validation.validate_odometry` is counted and warned about and does not
 move sigma.
 
+A goal declared failed (``max_failed_approaches``) empties the plan; what the vehicle does then,
+the ``on_failure`` parameter of the mission (:mod:`~auv_smc_ros.core.guidance.failure`: hold or
+surface), goes out on ``failure_action`` (std_msgs/String, reliable, transient-local: ``''``
+while no goal has failed, else ``hold`` or ``surface``), before the empty plan.
+
 Restart: a supervisor that starts a mission from its ``waypoints`` parameter first listens on
 ``plan`` (transient-local) until its first odometry; a plan on offer there (the previous
 instance's last publication, while that publisher lives) that is a tail of the mission resumes
@@ -57,6 +62,7 @@ from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -83,6 +89,8 @@ class SupervisorNode(Node):
         self.boundary = Boundary(self, self.settings.frames)
         self.goal_frames = GoalFrames(self.boundary, self.settings.map_to_odom)
         self.plan_pub = self.boundary.publisher(Path, 'plan', qos.LATCHED)
+        self.failure_pub = self.boundary.publisher(String, 'failure_action', qos.LATCHED)
+        self._failure_sent: Optional[str] = None
         self.marker_pub = self.boundary.publisher(MarkerArray, 'markers', qos.LATCHED)
         self.diag_pub = self.boundary.publisher(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
         self.boundary.subscription(Odometry, 'odom', self.on_odom, qos.ODOM_INPUT)
@@ -148,7 +156,7 @@ class SupervisorNode(Node):
             collapsed, dropped = collapse_duplicates(points)
             mission = Mission(collapsed, settings.acceptance_radius, settings.final_radius,
                               settings.rule, settings.ball_window, settings.ball_margin,
-                              settings.passing)
+                              settings.passing, settings.on_failure)
         except ValueError as err:
             self.refused_goals += 1
             kept = 'no mission' if self.supervisor is None else \
@@ -174,6 +182,7 @@ class SupervisorNode(Node):
             return False
         self._end_recovery()
         self.supervisor = WaypointSupervisor(mission)
+        self.publish_failure_action()
         self.get_logger().info(f'new mission from {source}: {mission.n} way-point(s)')
         if self.nav2 is not None:
             self.nav2.mission_changed(f'a new mission from {source}')
@@ -282,6 +291,7 @@ class SupervisorNode(Node):
         had = self.supervisor is not None
         self._end_recovery()
         self.supervisor = None
+        self.publish_failure_action()
         if self.nav2 is not None:
             self.nav2.mission_changed(f'the mission was cancelled by {source}')
         if not self.settings.publish_every_update:
@@ -370,12 +380,22 @@ class SupervisorNode(Node):
                            f'{f" of {limit}" if limit else ""} at {at} (closest '
                            f'{event.distance:.2f} m, ball {ball:g} m)')
         else:
+            action = 'surfacing: no thrust, the planes to rise' if sup.surfacing else 'holding'
             logger.error(f'goal FAILED at {at}: {where} was not reached in '
                          f'{sup.mission.rule.max_failed_approaches} approaches (now '
-                         f'{event.distance:.2f} m from it); holding (empty plan)')
+                         f'{event.distance:.2f} m from it); {action} (empty plan)')
+
+    def publish_failure_action(self) -> None:
+        """Publish what a failed goal does on ``failure_action`` ('' while none has), on change."""
+        sup = self.supervisor
+        action = sup.mission.on_failure.value if sup is not None and sup.failed else ''
+        if action != self._failure_sent:
+            self.failure_pub.publish(String(data=action))
+            self._failure_sent = action
 
     def publish_plan(self, stamp_ns: Optional[int] = None) -> None:
         """Publish the remaining way-points, current first (empty: no mission)."""
+        self.publish_failure_action()   # before the plan it explains
         stamp_ns = self.last_stamp_ns if stamp_ns is None else stamp_ns
         points = np.empty((0, 2)) if self.supervisor is None else self.supervisor.plan
         key = (points.tobytes(), self.settings.frame_id)
@@ -405,13 +425,14 @@ class SupervisorNode(Node):
                       'switch_times': ' '.join(f'{t:.3f}' for t in sup.switch_times),
                       'missed_waypoints': len(missed),
                       'missed': ' '.join(str(i + 1) for i in missed),
-                      'failed_approaches': sup.failed_approaches}
+                      'failed_approaches': sup.failed_approaches,
+                      'on_failure': sup.mission.on_failure.value}
             if not sup.failed:
                 current_x, current_y = self.boundary.point_out(*sup.remaining[0])
                 values.update(current_x=float(current_x), current_y=float(current_y))
             if sup.failed:
                 level = diagnostics.ERROR
-                message = 'goal failed: holding'
+                message = 'goal failed: surfacing' if sup.surfacing else 'goal failed: holding'
             else:
                 message = 'final way-point (DP)' if sup.at_final else \
                     f'way-point {sup.sigma + 1} of {sup.mission.n}'

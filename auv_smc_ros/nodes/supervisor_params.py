@@ -11,6 +11,7 @@ import math
 from typing import Any, Dict
 
 from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.guidance.failure import FailureAction
 from auv_smc_ros.core.guidance.feasibility import Envelope, InfeasiblePolicy
 from auv_smc_ros.core.guidance.resume import ResumeMode
 from auv_smc_ros.core.guidance.waypoints import check_passing, Mission, MissRule, Passing
@@ -52,6 +53,7 @@ class SupervisorSettings:
             check_passing(self.passing, self.ball_margin)
         except ConfigError as err:
             raise ValueError(str(err).replace('mission.', '')) from None
+        self.on_failure = FailureAction.parse(values['on_failure'], 'on_failure')
         self.waypoints = np.array(flat, dtype=float).reshape(-1, 2)
         if self.waypoints.size:
             Mission(self.waypoints, self.acceptance_radius, self.final_radius, self.rule,
@@ -111,6 +113,10 @@ SPECS = [
               'way-point after which the goal is declared failed and the vehicle holds (empty '
               'plan); 0: never',
               0, 1000000),
+    ParamSpec('on_failure', FailureAction.HOLD.value, 'what a goal declared failed does: hold '
+              '(the empty plan: the controller holds a zero wrench) or surface (no thrust, the '
+              'stern planes set to rise; on a 3-DOF vehicle the same zero wrench); told to the '
+              'controller on failure_action. Applies to missions started after it is set'),
     ParamSpec('publish_every_update', False, 'publish plan on every odometry (lockstep), not '
               'only when it changes'),
     ParamSpec('diagnostics_period', 1.0, 'period of /diagnostics [s, node clock]', 0.0, 3600.0),
