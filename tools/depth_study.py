@@ -2,7 +2,7 @@
 Measure the 6-DOF missions offline against the depth targets of issue 21.
 
 Usage: python tools/depth_study.py [--seeds N] [--directions K] [--current-seeds M]
-       [--scenarios ros_3d,remus_dive_survey] [--compare]
+       [--scenarios ros_3d,remus_dive_survey] [--compare [--compare-seeds S]]
 
 For each 3-D scenario it flies, offline (``Scenario.run``, exact state):
 
@@ -15,7 +15,10 @@ and prints per group the runs that met every target (reached; depth error RMS on
 <= 0.15 m; level-off overshoot <= 0.5 m; |pitch| <= 30 deg; |roll| <= 10 deg; never above
 0.5 m after the dive) with the worst value of each figure. ``--compare`` flies the paper's
 planar missions (paper_dp, paper_waypoints, ros_dp, ros_waypoints) on the 3-DOF and the 6-DOF
-plant (5 m) and prints their switch and ball times.
+plant (5 m) and prints their switch and ball times; ``--compare-seeds S`` adds S draws of
+every coefficient within +-20 % (seeds 1..S) of both plants: how many reached, and how many
+had every switch and ball time within 5 % of the 3-DOF draw of the same seed and of the nominal
+3-DOF plant.
 """
 
 import argparse
@@ -86,20 +89,46 @@ def study(name: str, seeds: int, directions: int, current_seeds: int) -> None:
                for a in angles for s in range(1, current_seeds + 1)])
 
 
-def compare() -> None:
-    """Print the paper's planar missions on both plants."""
+def relative_difference(planar: dict, six: dict) -> float:
+    """Return the largest relative difference of the switch and ball times (inf: one missing)."""
+    if len(planar['switch_times']) != len(six['switch_times']) or \
+            (planar['time_to_ball'] is None) != (six['time_to_ball'] is None):
+        return float('inf')
+    times = list(zip(planar['switch_times'], six['switch_times']))
+    times.append((planar['time_to_ball'], six['time_to_ball']))
+    return max((abs(b - a) / a for a, b in times if a and b is not None), default=0.0)
+
+
+def compare(seeds: int = 0) -> None:
+    """Print the paper's planar missions on both plants (and ``seeds`` +-20 % draws of each)."""
     print('\n| mission | plant | reached | switch times [s] | final ball [s] | largest '
           'relative difference |\n|---|---|---|---|---|---|')
     for name in PLANAR:
         planar = run_metrics(load_scenario(name).run())
         six = run_metrics(load_scenario(name).with_overrides(plant_kind='6dof').run())
-        times = [(a, b) for a, b in zip(planar['switch_times'], six['switch_times'])]
-        times.append((planar['time_to_ball'], six['time_to_ball']))
-        worst = max(abs(b - a) / a for a, b in times if a and b is not None)
+        worst = relative_difference(planar, six)
         for label, m in (('3dof', planar), ('6dof (5 m)', six)):
             print(f'| {name} | {label} | {m["reached"]} | '
                   f'{", ".join(f"{t:.2f}" for t in m["switch_times"]) or "none"} | '
                   f'{m["time_to_ball"]:.2f} | {worst:.2%} |', flush=True)
+    if not seeds:
+        return
+    print(f'\n+-20 %, seeds 1-{seeds}: each 6-DOF draw against the 3-DOF draw of its seed and '
+          'against the nominal 3-DOF plant\n\n| mission | reached 3dof | reached 6dof | '
+          'within 5 % of its seed | worst vs its seed | within 5 % of nominal | worst vs '
+          'nominal |\n|---|---|---|---|---|---|---|')
+    for name in PLANAR:
+        nominal = run_metrics(load_scenario(name).run())
+        base = load_scenario(name).with_overrides(uncertainty=0.2)
+        pairs = [(run_metrics(base.with_overrides(seed=s).run()),
+                  run_metrics(base.with_overrides(seed=s, plant_kind='6dof').run()))
+                 for s in range(1, seeds + 1)]
+        own = [relative_difference(a, b) for a, b in pairs]
+        nom = [relative_difference(nominal, b) for _, b in pairs]
+        print(f'| {name} | {sum(a["reached"] for a, _ in pairs)}/{seeds} | '
+              f'{sum(b["reached"] for _, b in pairs)}/{seeds} | '
+              f'{sum(d <= 0.05 for d in own)}/{seeds} | {max(own):.2%} | '
+              f'{sum(d <= 0.05 for d in nom)}/{seeds} | {max(nom):.2%} |', flush=True)
 
 
 def main() -> None:
@@ -110,11 +139,13 @@ def main() -> None:
     parser.add_argument('--current-seeds', type=int, default=1)
     parser.add_argument('--scenarios', default='ros_3d,remus_dive_survey')
     parser.add_argument('--compare', action='store_true')
+    parser.add_argument('--compare-seeds', type=int, default=0,
+                        help='with --compare: also N +-20 %% draws of each planar mission')
     args = parser.parse_args()
     for name in (n.strip() for n in args.scenarios.split(',') if n.strip()):
         study(name, args.seeds, args.directions, args.current_seeds)
     if args.compare:
-        compare()
+        compare(args.compare_seeds)
 
 
 if __name__ == '__main__':
