@@ -2,7 +2,8 @@
 Measure the 6-DOF missions offline against the depth targets of issue 21.
 
 Usage: python tools/depth_study.py [--seeds N] [--directions K] [--current-seeds M]
-       [--scenarios ros_3d,remus_dive_survey] [--compare [--compare-seeds S]]
+       [--scenarios ros_3d,remus_dive_survey] [--current-input none|truth] [--bound D]
+       [--phi P] [--compare [--compare-seeds S]]
 
 For each 3-D scenario it flies, offline (``Scenario.run``, exact state):
 
@@ -22,8 +23,10 @@ had every switch and ball time within 5 % of the 3-DOF draw of the same seed and
 """
 
 import argparse
+from dataclasses import replace
 import time
 
+from auv_smc_ros.core.control.config import CurrentInput
 from auv_smc_ros.core.scenario import load_scenario
 from auv_smc_ros.core.simulation.depth_trajectory import run_metrics
 
@@ -70,9 +73,21 @@ def group(label: str, scenarios) -> None:
           f'{time.perf_counter() - started:.0f} s |', flush=True)
 
 
-def study(name: str, seeds: int, directions: int, current_seeds: int) -> None:
-    """Print the table of one scenario."""
-    base = load_scenario(name)
+def configured(base, current_input=None, bound=None, phi=None):
+    """Return the scenario with the controller's current input and the diving law's D, phi."""
+    if current_input is not None:
+        current = replace(base.controller.current, input=CurrentInput(current_input))
+        base = base.with_overrides(controller=replace(base.controller, current=current))
+    changes = {k: v for k, v in (('bound', bound), ('phi', phi)) if v is not None}
+    if changes:
+        depth = base.depth
+        base = base.with_overrides(depth=replace(depth, diving=replace(depth.diving, **changes)))
+    return base
+
+
+def study(name: str, seeds: int, directions: int, current_seeds: int, **config) -> None:
+    """Print the table of one scenario (``config``: :func:`configured`'s overrides)."""
+    base = configured(load_scenario(name), **config)
     print(f'\n{name}\n')
     print('| runs | reached | all targets | ' + ' | '.join(tuple(TARGETS) + EXTRA)
           + ' | wall |')
@@ -138,12 +153,17 @@ def main() -> None:
     parser.add_argument('--directions', type=int, default=12)
     parser.add_argument('--current-seeds', type=int, default=1)
     parser.add_argument('--scenarios', default='ros_3d,remus_dive_survey')
+    parser.add_argument('--current-input', choices=[c.value for c in CurrentInput],
+                        help="the controller's current input (default: the scenario's)")
+    parser.add_argument('--bound', type=float, help="the diving law's D [rad/s^2]")
+    parser.add_argument('--phi', type=float, help="the diving law's boundary layer [rad/s]")
     parser.add_argument('--compare', action='store_true')
     parser.add_argument('--compare-seeds', type=int, default=0,
                         help='with --compare: also N +-20 %% draws of each planar mission')
     args = parser.parse_args()
     for name in (n.strip() for n in args.scenarios.split(',') if n.strip()):
-        study(name, args.seeds, args.directions, args.current_seeds)
+        study(name, args.seeds, args.directions, args.current_seeds,
+              current_input=args.current_input, bound=args.bound, phi=args.phi)
     if args.compare:
         compare(args.compare_seeds)
 
