@@ -43,21 +43,19 @@ controller:
   bounds: {D1: 0.2, D2: 0.2, D3: 0.2}
   lemma1: {K1: 0.3, K2: 0.3, radius: 1.0e-6}
   fbar_form: chain
-  # The horizontal laws take the observer's estimate; the diving law no current (its bound D
-  # covers one: docs/usage.md, "Depth"). input: truth gives both an ideal water-track sensor
-  # (the REMUS's DVL/ADCP).
+  # The current from an ideal water-track sensor (the REMUS's DVL/ADCP): the diving law needs
+  # the water-relative velocity here (docs/usage.md, "Depth", "The current": without it the
+  # bound D that covers the current either chatters the stern planes into saturation, phi 0.05,
+  # or lets the level-off overshoot 0.8 m in a 0.3 m/s current, phi 0.2); the observer runs
+  # beside it.
   current: {estimator: observer, bandwidth: 1.0, damping: 1.0, max_speed: 3.0,
-            bound_speed: 0.0, input: none}
+            bound_speed: 0.0, input: truth}
 depth:
   model: remus100_6dof
   initial_depth: 0.0         # at the surface [m]
   glide: {max_angle_deg: 20.0, blend: 10.0}
-  # The bound D covers the current the law does not know: ignoring 0.3 m/s changed its
-  # model's pitch acceleration by up to 0.39 rad/s^2 (ros_3d), above D + W = 0.3 of the default
-  # D = 0.1, and the pitch ran away (61 deg); phi grows with D (the sat's slope (D + W) / phi
-  # stays 6 /s: at phi 0.05 the stern planes chattered into saturation, 7 % of the dive).
   diving: {bandwidth: 0.4, damping: 1.0, max_correction_deg: 6.0, pitch_margin_deg: 3.0,
-           reaching: 0.2, bound: 1.0, phi: 0.2, min_speed: 0.2, max_moment: 50.0}
+           reaching: 0.2, bound: 0.1, phi: 0.05, min_speed: 0.2, max_moment: 50.0}
   envelope: {max_depth: 100.0, min_depth: 0.5, max_pitch_deg: 30.0}
   station: {mode: loiter, radius: 10.0, speed: 1.0, lookahead: 3.0, clockwise: true}
 simulation:
