@@ -156,7 +156,8 @@ def test_ros_3d_flies_its_depths_and_holds_the_goal_at_depth_by_loitering():
 
 def test_the_loiter_goes_on_with_the_final_legs_glide_in_a_following_current():
     # A 0.3 m/s current towards 0 deg follows the vehicle onto the loiter circle (2.75 m still
-    # to dive there): a glide restarted at a level slope pitched it to 33.1 deg.
+    # to dive there): a glide restarted at a level slope pitched it to 33.1 deg (with the
+    # water-track input); the glide now goes on, continuous in depth and slope.
     run = load_scenario('ros_3d').with_overrides(current=(0.3, 0.0)).run()
     six = run.sixdof
     begins = int(np.argmax(six.loitering))

@@ -43,7 +43,7 @@ depth:
   # The bound D covers the current the law does not know: ignoring 0.3 m/s changed its
   # model's pitch acceleration by up to 0.39 rad/s^2 (ros_3d), above D + W = 0.3 of the default
   # D = 0.1, and the pitch ran away (61 deg); phi grows with D (the sat's slope (D + W) / phi
-  # stays 6 /s: at phi 0.05 the stern planes chattered into saturation, 7 % of the dive).
+  # stays the default's 6 /s; at phi 0.05 the dive survey's stern planes chattered).
   diving: {bandwidth: 0.4, damping: 1.0, max_correction_deg: 6.0, pitch_margin_deg: 3.0,
            reaching: 0.2, bound: 1.0, phi: 0.2, min_speed: 0.2, max_moment: 50.0}
   envelope: {max_depth: 100.0, min_depth: 0.5, max_pitch_deg: 30.0}
