@@ -44,7 +44,10 @@ controller:
   lemma1: {K1: 0.3, K2: 0.3, radius: 1.0e-6}
   fbar_form: chain
   # The current from an ideal water-track sensor (the REMUS's DVL/ADCP): the diving law needs
-  # the water-relative velocity (docs/usage.md, "Depth"); the observer runs beside it.
+  # the water-relative velocity here (docs/usage.md, "Depth", "The current": without it the
+  # bound D that covers the current either chatters the stern planes into saturation, phi 0.05,
+  # or lets the level-off overshoot 0.8 m in a 0.3 m/s current, phi 0.2); the observer runs
+  # beside it.
   current: {estimator: observer, bandwidth: 1.0, damping: 1.0, max_speed: 3.0,
             bound_speed: 0.0, input: truth}
 depth:
