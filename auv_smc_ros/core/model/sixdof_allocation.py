@@ -142,10 +142,10 @@ def surface_allocation(state: tuple, a, v_north: float = 0.0,
     (:mod:`~auv_smc_ros.core.guidance.failure`).
     """
     u_r, _, w_r = water_velocity(state, v_north, v_east)
-    q_s = scalar.fin_speed_squared(u_r, w_r - a[scalar.A_XSTERN] * state[10])
-    stern = math.copysign(a[scalar.A_SMAX], a[scalar.A_MUUDS])
-    drag = abs(a[scalar.A_ZUUDS]) * abs(q_s) * stern * stern
-    return SixDofAllocation(0.0, 0.0, stern, -drag, a[scalar.A_MUUDS] * q_s * stern, 0.0,
+    q_s = fin_speed_squared(u_r, w_r - a[A_XSTERN] * state[10])
+    stern = math.copysign(a[A_SMAX], a[A_MUUDS])
+    drag = abs(a[A_ZUUDS]) * abs(q_s) * stern * stern
+    return SixDofAllocation(0.0, 0.0, stern, -drag, a[A_MUUDS] * q_s * stern, 0.0,
                             False, False, True)
 
 
