@@ -17,7 +17,9 @@ same run on the exact state ``tv_ratio_u``, ``tv_ratio_r``, ``energy_ratio``, ``
 ``peak_ratio_r`` (NaN for a run without a navigation model); with a plant mismatch family
 (issue 22) the ratios to the same run on the nominal plant ``mismatch_tv_ratio_u``,
 ``mismatch_tv_ratio_r``, ``mismatch_energy_ratio`` and that run's success ``nominal_reached``
-(1 or 0; all NaN without a family, and in tables written before them); and two lists per
+(1 or 0; all NaN without a family, and in tables written before them); ``waypoint_turns``
+(the most a run turned while one way-point was its target [turns]; NaN in tables written
+before it); and two lists per
 run, the way-point switch times [s]
 (``switch_times``) and the indices of the way-points given up (``missed_waypoints``), and the
 largest cross-track error of each leg [m] (``cross_track_max``, NaN for a leg not flown), each
@@ -41,6 +43,9 @@ RATIOS = ('tv_ratio_u', 'tv_ratio_r', 'energy_ratio', 'peak_ratio_u', 'peak_rati
 #: metrics dict) without a family, and when a table written before them is read.
 MISMATCH = ('mismatch_tv_ratio_u', 'mismatch_tv_ratio_r', 'mismatch_energy_ratio',
             'nominal_reached')
+#: Float columns a table written before them lacks (NaN there, absent from its metrics dicts):
+#: the most a run turned while one way-point was its target [turns] (issue 22).
+LATER = ('waypoint_turns',)
 #: Float columns, always present.
 FLOATS = ('final_distance', 'final_speed', 'max_abs_tau_u', 'max_abs_tau_r', 'tv_tau_u',
           'tv_tau_r', 'control_energy', 'duration', 'hold_fraction')
@@ -50,11 +55,12 @@ FLAGS = ('reached', 'goal_failed', 'held', 'visited', 'reached_held')
 LISTS = {'switch_times': np.float64, 'missed_waypoints': np.int64,
          'cross_track_max': np.float64}
 #: Per-run columns in file order.
-RUN_COLUMNS = (('seed',) + FLAGS + OPTIONAL_TIMES + FLOATS + RATIOS + MISMATCH + ('samples',)
-               + tuple(LISTS))
+RUN_COLUMNS = (('seed',) + FLAGS + OPTIONAL_TIMES + FLOATS + RATIOS + MISMATCH + LATER
+               + ('samples',) + tuple(LISTS))
 _DTYPES = dict({'seed': np.int64, 'samples': np.int64},
                **{name: np.bool_ for name in FLAGS},
-               **{name: np.float64 for name in OPTIONAL_TIMES + FLOATS + RATIOS + MISMATCH},
+               **{name: np.float64
+                  for name in OPTIONAL_TIMES + FLOATS + RATIOS + MISMATCH + LATER},
                **LISTS,
                **{f'{name}_counts': np.int64 for name in LISTS})
 
@@ -72,7 +78,7 @@ class RunTable:
     """
 
     def __init__(self, columns: Mapping[str, np.ndarray]) -> None:
-        missing = sorted(set(_DTYPES) - set(columns) - set(MISMATCH))
+        missing = sorted(set(_DTYPES) - set(columns) - set(MISMATCH) - set(LATER))
         if missing:
             raise ConfigError(f'run table: missing column(s) {", ".join(missing)}')
         runs = np.size(columns['seed'])
@@ -134,7 +140,7 @@ class RunTable:
             for name in OPTIONAL_TIMES + RATIOS:
                 value = float(self[name][i])
                 row[name] = None if np.isnan(value) else value
-            row.update({name: float(self[name][i]) for name in MISMATCH
+            row.update({name: float(self[name][i]) for name in MISMATCH + LATER
                         if not np.isnan(self[name][i])})   # only runs of a family have them
             for name in FLOATS:
                 row[name] = float(self[name][i])
@@ -155,7 +161,7 @@ def table_from_metrics(seeds: Sequence[int], metrics: Sequence[Mapping]) -> RunT
         columns[name] = [np.nan if x is None else x for v in values for x in v]
     for name in OPTIONAL_TIMES:
         columns[name] = [np.nan if m[name] is None else float(m[name]) for m in metrics]
-    for name in RATIOS + MISMATCH:
+    for name in RATIOS + MISMATCH + LATER:
         columns[name] = [np.nan if m.get(name) is None else float(m[name]) for m in metrics]
     for name in FLOATS:
         columns[name] = [float(m[name]) for m in metrics]
@@ -226,7 +232,7 @@ def arrow_table(table: RunTable, labels: Optional[Mapping[str, str]] = None):
         if name in LISTS:
             offsets = np.concatenate([[0], np.cumsum(table[f'{name}_counts'])]).astype(np.int32)
             arrays.append(pa.ListArray.from_arrays(pa.array(offsets), pa.array(table[name])))
-        elif name in OPTIONAL_TIMES + RATIOS + MISMATCH:
+        elif name in OPTIONAL_TIMES + RATIOS + MISMATCH + LATER:
             values = table[name]
             arrays.append(pa.array(values, mask=np.isnan(values)))
         else:
@@ -258,7 +264,7 @@ def csv_rows(table: RunTable, prefix: str) -> Iterable[str]:
     columns = ('reached', 'time_to_ball', 'final_distance', 'final_speed', 'tv_tau_u',
                'tv_tau_r', 'control_energy', 'max_abs_tau_u', 'max_abs_tau_r',
                'dp_engaged_time', 'held', 'hold_fraction') + RATIOS \
-        + ('visited', 'reached_held') + MISMATCH
+        + ('visited', 'reached_held') + MISMATCH + LATER
     legs = table.lists('cross_track_max')   # the largest of a run's legs: cross_track
     for i in range(len(table)):
         values = []
@@ -276,10 +282,10 @@ def csv_rows(table: RunTable, prefix: str) -> Iterable[str]:
 #: The header of ``runs.csv`` after the label columns.
 CSV_HEADER = ('seed,reached,time_to_ball,final_distance,final_speed,tv_tau_u,tv_tau_r,'
               'control_energy,max_abs_tau_u,max_abs_tau_r,dp_engaged_time,held,hold_fraction,'
-              + ','.join(RATIOS) + ',visited,reached_held,' + ','.join(MISMATCH)
+              + ','.join(RATIOS) + ',visited,reached_held,' + ','.join(MISMATCH + LATER)
               + ',cross_track')
 
 __all__ = ['arrow_table', 'concat_tables', 'CSV_HEADER', 'csv_rows', 'FLAGS', 'FLOATS',
-           'LISTS', 'MISMATCH', 'OPTIONAL_TIMES', 'parquet_available', 'ParquetWriter', 'RATIOS',
-           'RUN_COLUMNS', 'RunTable', 'table_from_bytes', 'table_from_metrics',
+           'LATER', 'LISTS', 'MISMATCH', 'OPTIONAL_TIMES', 'parquet_available', 'ParquetWriter',
+           'RATIOS', 'RUN_COLUMNS', 'RunTable', 'table_from_bytes', 'table_from_metrics',
            'table_to_bytes']

@@ -127,7 +127,7 @@ class ControllerNode(Node):
                                                          qos.STREAM)
         self._plan_changed = False
         self.boundary.subscription(Path, 'plan', self.on_plan_data, qos.LATCHED, raw=True)
-        self.tracker = CurrentTracker(self.settings.config)
+        self.tracker = CurrentTracker(self.settings.config, self.settings.actuators)
         self.baseline = IlosTracker(self.settings.config)   # controller_type: ilos
         self.current_input = None            # (V_north, V_east, node clock time) of the last
         self.current_source = 'none'         # 'observer', 'input' or 'none'

@@ -88,6 +88,9 @@ _DESCRIPTIONS = {
     'ilos.surge_integral_limit': 'baseline surge-speed integral clamp [m], > 0',
     'current.input': 'offline and harness runs only: truth feeds the true current to '
                      'current_input; none',
+    'current.wrench': 'forces the current observer predicts with: command (tau_u as commanded) '
+                      'or actuators (what the model of the propeller and rudder in actuators.* '
+                      'exerts: allocation, lag, servo)',
     'vehicle.m': 'nominal mass [kg]',
     'vehicle.Iz': 'nominal yaw inertia [kg m^2]',
     'vehicle.X_udot': 'nominal surge added mass [kg]',
@@ -176,9 +179,10 @@ class ControllerSettings:
         self.diagnostics_period = _positive(values, 'diagnostics_period')
         self.max_stamp_jump = _positive(values, 'max_stamp_jump')
         self.wait_for_plan = bool(values['wait_for_plan'])
-        self.vehicle_limits = vehicle_limits(
-            actuators_from_parameters(values, 'controller parameters'),
-            float(values['cruise_speed']))
+        #: the vehicle's actuators: its default limits, and with current.wrench actuators
+        #: the model the current observer predicts the exerted wrench with
+        self.actuators = actuators_from_parameters(values, 'controller parameters')
+        self.vehicle_limits = vehicle_limits(self.actuators, float(values['cruise_speed']))
         self.limits = node_limits(values['max_surge_force'], values['max_yaw_torque'],
                                   self.vehicle_limits)
         self.command_deadline = float(values['command_deadline'])

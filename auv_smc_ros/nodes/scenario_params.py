@@ -61,6 +61,11 @@ def controller_parameters(scenario: Scenario, lockstep: bool) -> Dict[str, objec
     params.update({'final_radius': scenario.mission.final_radius, 'wait_for_plan': bool(lockstep),
                    'control_trigger': 'tick' if scenario.navigation.active else 'odom'})
     params.update(scenario.limits.as_node_parameters())   # inf: none (0: the vehicle's)
+    if scenario.remus is not None:
+        # The actuators the allocator inverts: the observer's with current.wrench actuators.
+        params.update(actuator_parameters(scenario.actuator_model))
+    else:
+        params['current.wrench'] = 'command'   # ideal actuators exert the command, as offline
     if scenario.navigation.active:
         # The declared odometry rate: slower odometry is reported on /diagnostics.
         params['odom_rate'] = float(scenario.navigation.rate or 1.0 / scenario.control_period)

@@ -32,7 +32,7 @@ controller:
   lemma1: {K1: 0.3, K2: 0.3, radius: 1.0e-6}
   fbar_form: chain
   current: {estimator: observer, bandwidth: 1.0, damping: 1.0, max_speed: 3.0,
-            bound_speed: 0.0, input: none}
+            bound_speed: 0.0, input: none, wrench: actuators}
 simulation:
   duration: 1000.0
   control_period: 0.02

@@ -155,6 +155,13 @@ class CurrentInput(enum.Enum):
     TRUTH = 'truth'   #: offline and in the harness: the plant's true current (an ideal sensor)
 
 
+class CurrentWrench(enum.Enum):
+    """The surge and sway forces the current observer predicts the motion with."""
+
+    COMMAND = 'command'       #: the commanded tau_u (the paper's ideal actuators)
+    ACTUATORS = 'actuators'   #: what the controller's model of the propeller and rudder exerts
+
+
 @dataclass(frozen=True)
 class CurrentCompensation:
     """
@@ -180,6 +187,11 @@ class CurrentCompensation:
     input : CurrentInput
         Offline and harness runs: ``truth`` gives the controller the plant's true current on
         its current input (a DVL water-track); ``none`` (default): no input.
+    wrench : CurrentWrench
+        The forces the observer predicts with: ``command`` (default), the commanded tau_u;
+        ``actuators``, with REMUS actuators, the wrench the controller's copy of the propeller
+        and rudder exerts (:mod:`~auv_smc_ros.core.control.actuator_prediction`: the allocator's
+        inversion, the propeller lag, the servo); with ideal actuators it is the command.
 
     """
 
@@ -189,10 +201,12 @@ class CurrentCompensation:
     max_speed: float = MAX_CURRENT_SPEED
     bound_speed: float = 0.0
     input: CurrentInput = CurrentInput.NONE  # noqa: A003 (the field's name in the files)
+    wrench: CurrentWrench = CurrentWrench.COMMAND
 
     def __post_init__(self) -> None:
         """Validate every field (ConfigError naming it)."""
-        for name, enum_type in (('estimator', CurrentEstimator), ('input', CurrentInput)):
+        for name, enum_type in (('estimator', CurrentEstimator), ('input', CurrentInput),
+                                ('wrench', CurrentWrench)):
             value = getattr(self, name)
             if not isinstance(value, enum_type):
                 try:

@@ -35,8 +35,10 @@ batch) with the same floating point operations, so the batch equals the single r
 
 from typing import NamedTuple, Optional, Tuple
 
-from auv_smc_ros.core.control.config import ControllerConfig, CurrentEstimator
+from auv_smc_ros.core.control.actuator_prediction import ActuatorPrediction
+from auv_smc_ros.core.control.config import ControllerConfig, CurrentEstimator, CurrentWrench
 from auv_smc_ros.core.geometry import columns, math_for
+from auv_smc_ros.core.model.actuators import RemusActuators
 from auv_smc_ros.core.model.vehicle import relative_forces
 import numpy as np
 
@@ -89,8 +91,9 @@ def observer_update(state: ObserverState, x: np.ndarray, t, tau: np.ndarray,
     t : float or ndarray (N,)
         Its time [s] (per vehicle when the measurements of N vehicles have their own stamps;
         NaN: no measurement yet).
-    tau : array_like, shape (2,) or (N, 2)
-        The command applied since the previous measurement ``[tau_u, tau_r]`` [N, N m].
+    tau : array_like, shape (2,) or (N, 2), or (3,) or (N, 3)
+        The command applied since the previous measurement ``[tau_u, tau_r]`` [N, N m], or
+        the wrench the actuators exerted ``[X, N, Y]`` [N, N m, N] (Y: their sway force).
     config : ControllerConfig
         Nominal model and ``current`` settings (bandwidth, damping, max_speed).
 
@@ -125,7 +128,10 @@ def _step(state: ObserverState, x: np.ndarray, dt, tau, config: ControllerConfig
     u_c = v_north * cos0 + v_east * sin0
     v_c = v_east * cos0 - v_north * sin0
     force_x, force_y, _ = relative_forces(vehicle, u0, v0, r0, (u_c, v_c, 0.0, 0.0))
-    tau_u = float(tau[0]) if np.ndim(tau) == 1 else np.asarray(tau)[..., 0]
+    tau = np.asarray(tau, dtype=float)
+    tau_u = float(tau[0]) if tau.ndim == 1 else tau[..., 0]
+    if tau.shape[-1] > 2:   # the actuators' sway force (the rudder's), core/control/actuator_...
+        force_y = force_y + (float(tau[2]) if tau.ndim == 1 else tau[..., 2])
     u_hat = state.u_hat + dt * (vehicle.M1 * (force_x + tau_u) + gain_l * (u0 - state.u_hat))
     v_hat = state.v_hat + dt * (vehicle.M2 * force_y + gain_l * (v0 - state.v_hat))
     # Correction of the current with the innovation, rotated to the earth frame.
@@ -181,12 +187,19 @@ class CurrentTracker:
     One per controller (the node, the offline loop, ``rerun``; the batch holds N vehicles in
     one). :meth:`update` takes each accepted measurement with the command applied since the
     previous one and returns the estimate the law of that instant uses (None with
-    ``current.estimator: none``).
+    ``current.estimator: none``). With ``actuators`` (the REMUS model the allocator inverts)
+    and ``current.wrench: actuators`` the observer predicts with the wrench the controller's
+    :class:`~auv_smc_ros.core.control.actuator_prediction.ActuatorPrediction` says the
+    propeller and rudder exerted, instead of the command.
     """
 
-    def __init__(self, config: ControllerConfig) -> None:
+    def __init__(self, config: ControllerConfig,
+                 actuators: Optional[RemusActuators] = None) -> None:
         self.config = config
         self.state: Optional[ObserverState] = None
+        self.prediction = None
+        if actuators is not None and config.current.wrench is CurrentWrench.ACTUATORS:
+            self.prediction = ActuatorPrediction(actuators)
 
     @property
     def enabled(self) -> bool:
@@ -196,11 +209,15 @@ class CurrentTracker:
     def reset(self) -> None:
         """Forget everything (the next measurement starts the observer from zero current)."""
         self.state = None
+        if self.prediction is not None:
+            self.prediction.reset()
 
     def update(self, x: np.ndarray, t: float, tau_applied) -> Optional[Tuple[object, object]]:
         """Take the measurement ``x`` at ``t`` [s]; return ``(V_north, V_east)`` or None."""
         if not self.enabled:
             return None
+        if self.prediction is not None:
+            tau_applied = self.prediction.applied(x, t, tau_applied, self.estimate)
         if self.state is None:
             self.state = observer_start(x, t)
         else:

@@ -49,7 +49,8 @@ def parse_controller(data: Any, vehicle: VehicleParams, source: str = '<controll
     try:
         current = CurrentCompensation(
             estimator=cur.get('estimator', defaults.estimator.value),
-            input=cur.get('input', defaults.input.value), **numbers)
+            input=cur.get('input', defaults.input.value),
+            wrench=cur.get('wrench', defaults.wrench.value), **numbers)
     except ConfigError as err:
         raise ConfigError(f'{source}: {c.name("")}{err}' if where else f'{source}: {err}') \
             from None
@@ -105,7 +106,8 @@ def controller_to_mapping(config: ControllerConfig) -> dict:
         'estimator': config.estimator.as_mapping(),
         'current': {'estimator': config.current.estimator.value,
                     **{k: float(getattr(config.current, k)) for k in CURRENT_NUMBER_NAMES},
-                    'input': config.current.input.value},
+                    'input': config.current.input.value,
+                    'wrench': config.current.wrench.value},
         'controller_type': config.controller_type.value,
         'ilos': {k: float(getattr(config.ilos, k)) for k in ILOS_GAIN_NAMES},
     }

@@ -57,8 +57,8 @@ CHATTER_TOLERANCE = 2e-2
 
 #: Columns of the per-vehicle scalar results.
 (M_BALL, M_ENGAGED, M_MAX_U, M_MAX_R, M_TV_U, M_TV_R, M_ENERGY, M_HELD, M_SIGMA, M_SWITCHES,
- M_WINDOW, M_MISSES, M_FAILED, M_VISITED) = range(14)
-METRIC_COUNT = 14
+ M_WINDOW, M_MISSES, M_FAILED, M_VISITED, M_TURNS) = range(15)
+METRIC_COUNT = 15
 
 #: Relative margin of the squared-distance screens (core/simulation/batch.py's).
 SCREEN_MARGIN = 1e-6
@@ -189,6 +189,8 @@ def fly_vehicle(i, vehicles, initial, law, xs, ys, rule, track_entry, final_radi
     entered, all_entered = False, True
     max_u = max_r = tv_u = tv_r = energy = held = window = prev_u = prev_r = 0.0
     run_max, run_sum2, run_samples = -math.inf, 0.0, 0.0
+    turned = most_turned = 0.0      # metrics.waypoint_turns
+    prev_psi = x[2]
     ax, ay, bx, by = initial[i, 0], initial[i, 1], xs[0], ys[0]
     for k in range(steps + 1):
         t = k * control_period
@@ -199,6 +201,10 @@ def fly_vehicle(i, vehicles, initial, law, xs, ys, rule, track_entry, final_radi
         sigma = int(rs[S_SIGMA])
         if goal_failed:
             failed, failed_time = True, t
+        turn = (x[2] - prev_psi + math.pi) % (2.0 * math.pi) - math.pi
+        turned = 0.0 if sigma != old else turned + (math.pi if turn == -math.pi else turn)
+        most_turned = max(most_turned, abs(turned))
+        prev_psi = x[2]
         if sigma != old or goal_failed:
             _close_leg(i, old, run_max, run_sum2, run_samples, worst_out, sum2_out,
                        samples_out)
@@ -252,7 +258,8 @@ def fly_vehicle(i, vehicles, initial, law, xs, ys, rule, track_entry, final_radi
         # The exact state without a ball margin: a ball is entered when it is not missed.
         visited = sigma >= last and misses == 0
     metrics = (in_ball, engaged, max_u, max_r, tv_u, tv_r, energy, held, float(sigma),
-               float(switches), window, float(misses), failed_time, 1.0 if visited else 0.0)
+               float(switches), window, float(misses), failed_time, 1.0 if visited else 0.0,
+               most_turned)
     for j in range(METRIC_COUNT):
         metrics_out[i, j] = metrics[j]
 
@@ -422,6 +429,7 @@ def simulate_compiled(mission, law: tuple, true_vehicle, initial: np.ndarray, pa
             'reached_held': bool(sigma >= n - 1 and visited and not misses and not failed
                                  and distance[i] <= hold_radius),
             'hold_fraction': float(scalars[i, M_HELD] / scalars[i, M_WINDOW]),
+            'waypoint_turns': float(scalars[i, M_TURNS]) / (2.0 * np.pi),
         })
     return metrics
 

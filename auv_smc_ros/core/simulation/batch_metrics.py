@@ -13,8 +13,9 @@ from typing import List, Optional
 
 from auv_smc_ros.core.guidance.waypoints import BALL_TOLERANCE, EventKind, Mission
 from auv_smc_ros.core.simulation.batch_kernel import entry_switch
-from auv_smc_ros.core.simulation.metrics import (actuator_summary, HOLD_MARGIN, HOLD_WINDOW,
-                                                 leg_distance, leg_starts, off_ends)
+from auv_smc_ros.core.simulation.metrics import (actuator_summary, heading_step, HOLD_MARGIN,
+                                                 HOLD_WINDOW, leg_distance, leg_starts,
+                                                 off_ends)
 import numpy as np
 
 #: Relative margin of the squared-distance screens below. The exact tests use np.hypot (the
@@ -177,6 +178,11 @@ class BatchMetrics:
         # The true position in each intermediate ball while it was current
         # (metrics.balls_entered).
         self.entry = BallEntry(mission, count) if entry else None
+        # metrics.waypoint_turns: the heading turned since sigma last changed, its peak.
+        self.turn_sigma = self.sigma.copy()
+        self.turn_psi = x[:, 2].copy()
+        self.turned = np.zeros(count)
+        self.most_turned = np.zeros(count)
 
     def switched(self, t: float, progress) -> None:
         """Record switches, DP engagement and failures of the supervisor ``progress`` at t."""
@@ -197,6 +203,7 @@ class BatchMetrics:
         final, ball, outside = self.final, self.ball, self.outside
         scratch, scratch_b, scratch2 = self.scratch, self.scratch_b, self.scratch2
         self.xte.sample(x)
+        self._turns(x)
         if outside.any() and _may_be_within(x, final[0], final[1], ball, outside, self.near,
                                             scratch, scratch_b):
             # Some vehicle may have entered the final ball: the exact test of compute_metrics.
@@ -221,6 +228,14 @@ class BatchMetrics:
             self.window_samples += 1
             self.held_samples += np.hypot(x[:, 0] - final[0],
                                           x[:, 1] - final[1]) <= self.hold_radius
+
+    def _turns(self, x: np.ndarray) -> None:
+        """Add the heading step of this sample (restarting where sigma changed)."""
+        changed = self.sigma != self.turn_sigma
+        self.turned = np.where(changed, 0.0, self.turned + heading_step(self.turn_psi, x[:, 2]))
+        np.maximum(self.most_turned, np.abs(self.turned), out=self.most_turned)
+        self.turn_sigma = self.sigma.copy()
+        self.turn_psi = x[:, 2].copy()
 
     def results(self, x: np.ndarray, progress, rows: int, steps: int,
                 act_sums: Optional[dict] = None) -> List[dict]:
@@ -264,6 +279,7 @@ class BatchMetrics:
                 'reached_held': bool(sigma[i] >= last and visited and not missed and not failed
                                      and held),
                 'hold_fraction': float(self.held_samples[i] / self.window_samples),
+                'waypoint_turns': float(self.most_turned[i]) / (2.0 * np.pi),
             })
             if act_sums is not None:
                 metrics[-1].update(actuator_summary(

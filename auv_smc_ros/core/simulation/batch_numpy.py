@@ -170,7 +170,7 @@ class NumpyBatch:
         # variation without a copy.
         self.tau = np.empty((count, 2), order='F')
         self.prev_tau = np.zeros((count, 2), order='F')
-        self.tracker = CurrentTracker(controller)
+        self.tracker = CurrentTracker(controller, actuators)
         self.baseline = IlosTracker(controller) \
             if controller.controller_type is ControllerType.ILOS else None
         self.bounds = command_bounds(controller, limits)

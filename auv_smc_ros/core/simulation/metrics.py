@@ -58,6 +58,35 @@ def balls_entered(state: np.ndarray, sigma: np.ndarray, waypoints: np.ndarray,
     return closest_approaches(state, sigma, waypoints) <= acceptance_radius
 
 
+def heading_step(previous, psi):
+    """Return ``psi - previous`` wrapped to (-pi, pi] [rad] (floats or arrays, same bits)."""
+    wrapped = np.mod(np.asarray(psi, dtype=float) - previous + math.pi, 2.0 * math.pi) - math.pi
+    return np.where(wrapped == -math.pi, math.pi, wrapped)
+
+
+def waypoint_turns(psi: np.ndarray, sigma: np.ndarray) -> float:
+    """
+    Return the most the vehicle turned while one way-point was its target [turns].
+
+    The heading increments of the samples, summed from each change of sigma (the switch
+    sample's own increment starts nothing: the sum restarts at 0 there); the largest absolute
+    running sum over the run, over 2 pi. A vehicle that circles a way-point it cannot enter,
+    or spins out, turns more than once round; a lawn-mower's corner is a quarter or a half.
+    """
+    psi = np.asarray(psi, dtype=float)
+    sigma = np.asarray(sigma, dtype=np.int64)
+    if psi.size < 2:
+        return 0.0
+    steps = heading_step(psi[:-1], psi[1:])
+    switches = np.flatnonzero(sigma[1:] != sigma[:-1])
+    peak = 0.0
+    for index, segment in enumerate(np.split(steps, switches)):
+        values = segment if index == 0 else segment[1:]
+        if values.size:
+            peak = max(peak, float(np.max(np.abs(np.cumsum(values)))))
+    return peak / (2.0 * math.pi)
+
+
 def total_variation(signal: np.ndarray) -> float:
     """Sum of |signal[k+1] - signal[k]|: the chattering figure [units of the signal]."""
     signal = np.asarray(signal, dtype=float)
@@ -206,7 +235,7 @@ def compute_metrics(t, state, tau, sigma, waypoints, final_radius: float,
         :func:`balls_entered` with eps_i; True when ``acceptance_radius`` is not given) and
         ``reached_held`` (visited, none missed, the goal not failed, and held: the way-point
         mission's success on a navigation solution, whose drift the final test allows for
-        as the issue's DP target does).
+        as the issue's DP target does); ``waypoint_turns`` (:func:`waypoint_turns` [turns]).
 
     """
     t = np.asarray(t, dtype=float)
@@ -267,6 +296,7 @@ def compute_metrics(t, state, tau, sigma, waypoints, final_radius: float,
                              and held),
         'hold_fraction': float(np.mean(distance[t >= t[-1] - HOLD_WINDOW]
                                        <= final_radius + HOLD_MARGIN)),
+        'waypoint_turns': waypoint_turns(state[:, 2], sigma),
     }
 
 

@@ -253,7 +253,7 @@ def simulate(mission: Mission, controller: ControllerConfig, plant: PlantParams,
     steps = int(round(duration / control_period))
     log = _Log(steps + 1, control_period)
     supervisor = WaypointSupervisor(mission)
-    law = _Command(mission, controller, limits, current_input)
+    law = _Command(mission, controller, limits, current_input, actuators)
     odometry = _Odometry(navigation, controller, control_period, run_seed, steps + 1) \
         if uses_odometry(navigation, controller, mission) else None
     drive = None if actuators is None else _Actuated(plant, actuators, declared_current, x,
@@ -306,11 +306,12 @@ class _Command:
 
     def __init__(self, mission: Mission, controller: ControllerConfig,
                  limits: Optional[ActuatorLimits],
-                 current_input: Optional[Callable[[float], Tuple[float, float]]]) -> None:
+                 current_input: Optional[Callable[[float], Tuple[float, float]]],
+                 actuators: Optional[RemusActuators] = None) -> None:
         self.mission, self.controller, self.current_input = mission, controller, current_input
         self.limits = ActuatorLimits() if limits is None else limits
         self.bound = command_bound(controller.vehicle)
-        self.tracker = CurrentTracker(controller)
+        self.tracker = CurrentTracker(controller, actuators)
         self.baseline = IlosTracker(controller)     # used with controller_type: ilos
         self.applied_current = None   # the current the laws used with tau (the estimator's)
 
