@@ -68,7 +68,8 @@ def test_the_envelope_aware_survey_reaches_its_surfaces_where_the_paper_law_does
     assert survey.feasibility()[1] == []
     trajectory = survey.run()
     metrics = trajectory_metrics(trajectory)
-    assert metrics['switch_times'][:2] == pytest.approx([88.38, 153.28], abs=0.5)
+    # (88.38, 153.28 s before the current observer took the actuators' wrench, issue 22)
+    assert metrics['switch_times'][:2] == pytest.approx([88.74, 151.66], abs=0.5)
     assert metrics['missed_waypoints'] == []
     assert surface_share(trajectory, survey.controller.waypoint.phi) > 0.99
     paper = load_scenario('ros_waypoints').with_overrides(actuators='remus', duration=40.0,

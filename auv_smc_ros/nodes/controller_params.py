@@ -38,6 +38,8 @@ _DESCRIPTIONS = {
                     '[rad/s]; 0: the (16) of the paper',
     'dp.steerage_speed': 'DP for a fin-steered vehicle: least surge speed outside the ball, '
                          'stop and hold the heading inside [m/s]; 0: the law of the paper',
+    'dp.steerage_current': 'fin-steered DP: share [0, 1] of the estimated current along the '
+                           'hull added to the steerage speed (1: held through the water)',
     'waypoint.u_d': 'transit surge speed u_d, eq. (45) [m/s]',
     'waypoint.c': 'transit bearing surface slope c, eq. (46) [1/s]',
     'waypoint.W1': 'transit surge reaching gain W1_bar, eq. (47) [m/s^2]',

@@ -26,7 +26,7 @@ mission:
   recede_margin: 2.0         # [m]
 controller:
   dp: {k: 0.1, c1: 0.5, c2: 0.5, W1: 1.0, W2: 0.2, phi: 0.05, turn_rate: 0.1,
-       steerage_speed: 0.3}
+       steerage_speed: 0.3, steerage_current: 1.0}
   waypoint: {u_d: 1.5, c: 0.5, W1: 1.0, W2: 0.2, phi: 0.05, turn_rate: 0.05}
   bounds: {D1: 0.2, D2: 0.2, D3: 0.2}
   lemma1: {K1: 0.3, K2: 0.3, radius: 1.0e-6}

@@ -77,6 +77,12 @@ class DPGains:
         outside the ball the surge reference never drops below this speed [m/s], inside it is
         zero and the heading is held (into the current when one is estimated); 0 (default):
         the paper's law.
+    steerage_current : float
+        Fin-steered DP in a current: the share [0, 1] of a following estimated current along
+        the hull added to the steerage speed, so the least speed is held through the water (1)
+        rather than over the ground (0, default): in a following current a ground speed of u_s
+        leaves the rudder u_s - |V_c| of water speed, and its authority falls with its square
+        (a head current is not taken off: the vehicle must still close the distance).
 
     """
 
@@ -89,13 +95,17 @@ class DPGains:
     settle: float = 0.0
     turn_rate: float = 0.0
     steerage_speed: float = 0.0
+    steerage_current: float = 0.0
 
     def __post_init__(self) -> None:
         """Validate every gain is finite and positive (settle and the envelope terms >= 0)."""
         for name in ('k', 'c1', 'c2', 'W1', 'W2', 'phi'):
             _positive(f'dp.{name}', getattr(self, name))
-        for name in ('settle', 'turn_rate', 'steerage_speed'):
+        for name in ('settle', 'turn_rate', 'steerage_speed', 'steerage_current'):
             _non_negative(f'dp.{name}', getattr(self, name))
+        if self.steerage_current > 1.0:
+            raise ConfigError(f'dp.steerage_current must be in [0, 1], got '
+                              f'{self.steerage_current!r}')
 
 
 @dataclass(frozen=True)

@@ -41,8 +41,10 @@ P_DP_K, P_DP_C1, P_DP_C2, P_DP_W1, P_DP_W2, P_DP_PHI, P_DP_SETTLE, P_DP_TURN, P_
     range(20, 29)
 #: Way-point gains (45)-(48).
 P_WP_UD, P_WP_C, P_WP_W1, P_WP_W2, P_WP_PHI, P_WP_TURN = range(29, 35)
+#: Fin-steered DP: the share of the along-hull current added to the steerage speed.
+P_DP_STEER_CURRENT = 35
 #: Length of the tuple.
-PARAMETER_COUNT = 35
+PARAMETER_COUNT = 36
 
 #: The ControlMode values (core/control/smc.py), as plain ints.
 MODE_WAYPOINT, MODE_DP, MODE_LEMMA1 = 1, 2, 3
@@ -241,10 +243,16 @@ def dp_law(px: float, py: float, psi: float, u: float, v: float, r: float, xd: f
         outside = e > eps
         th = tanh(k * (e - eps))
         tanh_ref = c1 * th
-        steer = tanh_ref < steer_speed
+        floor = steer_speed
+        if has_current and p[P_DP_STEER_CURRENT] > 0.0:
+            # The least speed through the water: u_s plus a following current along the hull
+            # (a head current is not taken off: the vehicle must still close the distance).
+            floor = steer_speed + p[P_DP_STEER_CURRENT] * max(
+                v_north * math.cos(psi) + v_east * math.sin(psi), 0.0)
+        steer = tanh_ref < floor
         creep = steer_speed * (e / eps) * clip(cos_b, 0.0, 1.0)
         if outside:
-            u_ref = steer_speed if steer else tanh_ref
+            u_ref = floor if steer else tanh_ref
             u_ref_dot = 0.0 if steer else c1 * k * e_dot * (1.0 - th * th)
         else:
             u_ref, u_ref_dot = creep, 0.0
@@ -308,7 +316,8 @@ def law_parameters(vehicle, bounds, config) -> tuple:
               bounds[0], bounds[1], bounds[2], config.K1, config.K2, config.lemma1_radius,
               config.lemma1_blend, 1.0 if config.fbar_form.value == 'chain' else 0.0,
               dp.k, dp.c1, dp.c2, dp.W1, dp.W2, dp.phi, dp.settle, dp.turn_rate,
-              dp.steerage_speed, wp.u_d, wp.c, wp.W1, wp.W2, wp.phi, wp.turn_rate)
+              dp.steerage_speed, wp.u_d, wp.c, wp.W1, wp.W2, wp.phi, wp.turn_rate,
+              dp.steerage_current)
     return tuple(float(value) for value in values)
 
 

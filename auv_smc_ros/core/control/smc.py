@@ -363,8 +363,9 @@ def _fin_dp(x, m, e, beta, at_goal, e_safe, cos_sin, e_dot, beta_dot, eps, confi
     DP for a fin-steered vehicle: no yaw authority at zero speed through the water.
 
     Outside the ball (e > eps) the vehicle approaches as in (15)-(18), but with the surge
-    reference ``max(c1 tanh(k (e - eps)), u_s)``: it never slows below the steerage speed u_s
-    while it still has to steer, and the bearing law uses the envelope-aware surface. Inside
+    reference ``max(c1 tanh(k (e - eps)), u_s + s max(u_c, 0))``: it never slows below the
+    steerage speed u_s while it still has to steer (``s = steerage_current`` of a following
+    estimated current along the hull u_c added: through the water for s = 1), and the bearing law uses the envelope-aware surface. Inside
     the ball the surge reference is ``u_s (e / eps) max(cos beta, 0)``: it creeps towards the
     goal while the goal is ahead and stops when it is abeam, behind or reached (within its
     stopping distance, which the feasibility check compares with the ball), and the yaw law
@@ -379,11 +380,17 @@ def _fin_dp(x, m, e, beta, at_goal, e_safe, cos_sin, e_dot, beta_dot, eps, confi
     outside = e > eps
     th = m.tanh(gains.k * (e - eps))
     tanh_ref = gains.c1 * th
-    steer = tanh_ref < gains.steerage_speed
+    floor = gains.steerage_speed
+    if current is not None and gains.steerage_current > 0.0:
+        # The least speed through the water: u_s plus a following current along the hull
+        # (a head current is not taken off: the vehicle must still close the distance).
+        floor = gains.steerage_speed + gains.steerage_current * m.clip(
+            current[0] * m.cos(psi) + current[1] * m.sin(psi), 0.0, np.inf)
+    steer = tanh_ref < floor
     # Inside: creep towards the goal while it is ahead (at the edge at u_s, nothing at the
     # centre), stop when it is abeam or behind: a current pushing the vehicle back out is met.
     creep = gains.steerage_speed * (e / eps) * m.clip(cos_sin[0], 0.0, 1.0)
-    u_ref = m.where(outside, m.where(steer, gains.steerage_speed, tanh_ref), creep)
+    u_ref = m.where(outside, m.where(steer, floor, tanh_ref), creep)
     u_ref_dot = m.where(outside, m.where(steer, 0.0,
                                          gains.c1 * gains.k * e_dot * (1.0 - th * th)), 0.0)
     s1 = u - u_ref

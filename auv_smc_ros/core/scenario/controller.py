@@ -18,7 +18,8 @@ from auv_smc_ros.core.guidance.los import ILOS_GAIN_NAMES, IlosGains
 from auv_smc_ros.core.model.vehicle import VehicleParams
 from auv_smc_ros.core.scenario.sections import flatten, Section, unflatten
 
-DP_GAIN_NAMES = ('k', 'c1', 'c2', 'W1', 'W2', 'phi', 'settle', 'turn_rate', 'steerage_speed')
+DP_GAIN_NAMES = ('k', 'c1', 'c2', 'W1', 'W2', 'phi', 'settle', 'turn_rate', 'steerage_speed',
+                 'steerage_current')
 CURRENT_NUMBER_NAMES = ('bandwidth', 'damping', 'max_speed', 'bound_speed')
 WAYPOINT_GAIN_NAMES = ('u_d', 'c', 'W1', 'W2', 'phi', 'turn_rate')
 
