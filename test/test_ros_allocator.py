@@ -241,6 +241,17 @@ def test_lockstep_through_the_allocator_equals_offline():
     assert metrics['refused_commands'] == 0
 
 
+def test_lockstep_with_the_observer_on_the_actuators_wrench_equals_offline():
+    # remus_survey's observer predicts with the wrench of the controller's copy of the
+    # actuators (current.wrench: actuators): the controller node runs the same prediction.
+    scenario = load_scenario('remus_survey').with_overrides(duration=8.0, current=(0.3, 90.0))
+    with Harness(scenario) as harness:
+        result = harness.run()
+    offline = scenario.run()
+    np.testing.assert_allclose(result.state, offline.state, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(result.tau, offline.tau, rtol=0, atol=1e-7)
+
+
 SUPERVISOR_ENVELOPE = [
     Parameter('envelope.transit_speed', value=0.5),
     Parameter('envelope.turning_radius', value=14.5),

@@ -11,7 +11,11 @@
 # 0.5 m/s (below the 0.64 m/s above which this plant is directionally unstable). The last leg
 # heads south: into the current of the current runs (--current 0.3 0: flowing north).
 # Commands at 50 Hz. The current observer runs at 1 rad/s (at its default 0.5 rad/s the
-# estimate lags the turns at 1.5 m/s and some uncertain plants spin out).
+# estimate lags the turns at 1.5 m/s and some uncertain plants spin out) and predicts with the
+# wrench the actuators exert (current.wrench: actuators, core/control/actuator_prediction.py):
+# fed the command it read the propeller spinning up from rest as a 2.9 m/s current and the
+# vehicle spun out in a 0.3 m/s current towards 30-150 and 210-330 deg (issue 22). The fin DP
+# holds its steerage speed through the water in a following current (dp.steerage_current).
 name: remus_survey
 description: Lawn-mower survey at 1.5 m/s through the REMUS propeller and rudder, lanes 150 m x
   100 m, balls sized from the 30 m turning radius, ending in DP (fin-steered DP).

@@ -159,8 +159,8 @@ def servo_angle(delta, command, dt, actuators: RemusActuators):
     knee = rate * lag
     slew_time = np.maximum(size - knee, 0.0) / rate
     slewing = np.asarray(delta, dtype=float) + sign * rate * dt
-    settled = command - sign * np.minimum(size, knee) * np.exp(-np.maximum(dt - slew_time, 0.0)
-                                                                / lag)
+    decay = np.exp(-np.maximum(dt - slew_time, 0.0) / lag)
+    settled = command - sign * np.minimum(size, knee) * decay
     return np.where(dt < slew_time, slewing, settled)
 
 

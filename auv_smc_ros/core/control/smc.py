@@ -365,11 +365,11 @@ def _fin_dp(x, m, e, beta, at_goal, e_safe, cos_sin, e_dot, beta_dot, eps, confi
     Outside the ball (e > eps) the vehicle approaches as in (15)-(18), but with the surge
     reference ``max(c1 tanh(k (e - eps)), u_s + s max(u_c, 0))``: it never slows below the
     steerage speed u_s while it still has to steer (``s = steerage_current`` of a following
-    estimated current along the hull u_c added: through the water for s = 1), and the bearing law uses the envelope-aware surface. Inside
-    the ball the surge reference is ``u_s (e / eps) max(cos beta, 0)``: it creeps towards the
-    goal while the goal is ahead and stops when it is abeam, behind or reached (within its
-    stopping distance, which the feasibility check compares with the ball), and the yaw law
-    holds a heading,
+    estimated current along the hull u_c added: through the water for s = 1), and the bearing
+    law uses the envelope-aware surface. Inside the ball the surge reference is
+    ``u_s (e / eps) max(cos beta, 0)``: it creeps towards the goal while the goal is ahead and
+    stops when it is abeam, behind or reached (within its stopping distance, which the
+    feasibility check compares with the ball), and the yaw law holds a heading,
     ``S = r + c2 wrap(psi - psi_h)`` with psi_h into the estimated current (so the current
     flows along the hull and the rudder keeps authority, the sway drift vanishes), or just
     ``S = r`` (stop turning) without an estimate. Pushed out, it approaches again; each failed
