@@ -289,8 +289,11 @@ def test_the_tuned_design_flies_the_way_points_in_a_current():
 @pytest.mark.parametrize('level, before', [
     # low: the yaw channels' time constants as at medium (3 s, 1 s) and the paper's observer
     ('low', {'heading_time': 3.0, 'yaw_rate_time': 1.0, 'bandwidth': 0.5}),
-    # medium (the reference accuracy: the yaw time constants are those): the paper's observer
-    ('medium', {'bandwidth': 0.5})])
+    # medium (the reference accuracy: the yaw time constants were those): the paper's observer
+    # and the 3 / 1 / 2 s of heading, yaw rate and velocity (fly-over in a current has 0.3 /
+    # 0.1 / 0.3 s since issue 22, with which even the paper's observer reaches way-point 1)
+    ('medium', {'heading_time': 3.0, 'yaw_rate_time': 1.0, 'velocity_time': 2.0,
+                'bandwidth': 0.5})])
 def test_the_tuned_design_flies_across_a_current_from_the_start(level, before):
     # 0.3 m/s across the first leg, on the exact state. Before, the estimator relied on its
     # model for 3 s of heading and 1 s of yaw rate while its current (the observer's, 0.5 rad/s,

@@ -19,6 +19,12 @@ fly on it; each choice and its figure are in docs/usage.md ("Flying on a navigat
   up way-point 1 (the estimate 0.57 m and 11.6 deg off within 6 s on the exact state at low
   noise with the yaw channels at 3 s and 1 s; 0.15 m and 3.2 deg at 2 rad/s; at medium noise
   reached 9 % -> 90 % across the current). In still water the bandwidth is kept as written;
+* with a declared current, fly-over way-points (medium, high noise) and way-points before the
+  goal, the estimator's heading, yaw-rate and velocity time constants
+  :data:`FLY_OVER_CURRENT_TIMES` (0.3, 0.1, 0.3 s instead of 3, 1, 2 s): on those it trusted its
+  nominal yaw and sway model over the odometry for seconds and turned late at the corners
+  (issue 22; ros_waypoints at medium noise in a 0.3 m/s current, reached (nav.) along it
+  47.5 % -> 62.5 %, 40 runs); DP alone and the fly-by levels keep theirs;
 * boundary layers ``phi = clip(1.8 sigma_p, 0.3, 0.5)`` for both laws instead of 0.05
   (``sigma_p`` = sqrt(white^2 + drift^2), the declared position accuracy per axis [m]): the
   command's response to the estimate's residual noise is ``(D + W) / (M phi)`` per unit of S;
@@ -80,6 +86,12 @@ CURRENT_OBSERVER_BANDWIDTH = 2.0
 #: 20 Hz); see :func:`yaw_time_constants`.
 YAW_REFERENCE_DENSITY = {'heading_time': 0.5 * math.sqrt(0.05),
                          'yaw_rate_time': 0.3 * math.sqrt(0.05)}
+#: Fly-over (medium, high noise) with a declared current and way-points before the goal: the
+#: estimator's heading, yaw-rate and velocity time constants [s] (issue 22: on the 3 / 1 / 2 s of NAVIGATION_ESTIMATOR the
+#: estimator trusts the nominal yaw and sway model over the odometry for seconds and turns late
+#: at the corners; measured, ros_waypoints at medium noise along a 0.3 m/s current, 40 runs:
+#: reached (nav.) 47.5 % -> 62.5 %).
+FLY_OVER_CURRENT_TIMES = {'heading_time': 0.3, 'yaw_rate_time': 0.1, 'velocity_time': 0.3}
 #: Odometry samples the supervisor's ball test averages.
 BALL_WINDOW_SAMPLES = 5
 #: Ball margin: this many declared standard deviations of the tested (windowed) position ...
@@ -158,6 +170,8 @@ def tune_for_navigation(controller: ControllerConfig, mission: Mission,
     if BALL_MARGIN_PER_SIGMA * tested_sigma(navigation) <= BALL_MARGIN_CAP * eps_i:
         return tuned, replace(mission, ball_window=window,
                               ball_margin=ball_margin(navigation, eps_i))
+    if declared_current is not None and mission.n > 1:   # way-points to fly over (not DP)
+        tuned = replace(tuned, estimator=replace(tuned.estimator, **FLY_OVER_CURRENT_TIMES))
     return tuned, replace(mission, ball_window=window, ball_margin=0.0,
                           passing=Passing.FLY_OVER)
 
@@ -200,6 +214,7 @@ def ball_margin(navigation: NavigationConfig, acceptance_radius: float) -> float
 
 __all__ = ['ball_margin', 'BALL_MARGIN_CAP', 'BALL_MARGIN_PER_SIGMA', 'BALL_MIN_SIGMAS',
            'BALL_WINDOW_SAMPLES', 'CURRENT_OBSERVER_BANDWIDTH', 'declared_position_sigma',
+           'FLY_OVER_CURRENT_TIMES',
            'tested_sigma', 'NAVIGATION_ESTIMATOR', 'NAVIGATION_PHI', 'PHI_PER_SIGMA',
            'POSITION_TIME', 'POSITION_TIME_PER_NOISE', 'tune_for_navigation', 'Tuning',
            'YAW_REFERENCE_DENSITY', 'yaw_time_constants']
