@@ -87,10 +87,10 @@ CURRENT_OBSERVER_BANDWIDTH = 2.0
 YAW_REFERENCE_DENSITY = {'heading_time': 0.5 * math.sqrt(0.05),
                          'yaw_rate_time': 0.3 * math.sqrt(0.05)}
 #: Fly-over (medium, high noise) with a declared current and way-points before the goal: the
-#: estimator's heading, yaw-rate and velocity time constants [s] (issue 22: on the 3 / 1 / 2 s of NAVIGATION_ESTIMATOR the
-#: estimator trusts the nominal yaw and sway model over the odometry for seconds and turns late
-#: at the corners; measured, ros_waypoints at medium noise along a 0.3 m/s current, 40 runs:
-#: reached (nav.) 47.5 % -> 62.5 %).
+#: estimator's heading, yaw-rate and velocity time constants [s] (issue 22: on the 3 / 1 / 2 s
+#: of NAVIGATION_ESTIMATOR the estimator trusts the nominal yaw and sway model over the
+#: odometry for seconds and turns late at the corners; measured, ros_waypoints at medium noise
+#: along a 0.3 m/s current, 40 runs: reached (nav.) 47.5 % -> 62.5 %).
 FLY_OVER_CURRENT_TIMES = {'heading_time': 0.3, 'yaw_rate_time': 0.1, 'velocity_time': 0.3}
 #: Odometry samples the supervisor's ball test averages.
 BALL_WINDOW_SAMPLES = 5
