@@ -3,6 +3,8 @@
 import math
 import time
 
+from auv_smc_ros.analysis.rerun import rerun
+from auv_smc_ros.commands import main
 from auv_smc_ros.core.model.actuators import allocate_for_state, RemusActuators, yaw_authority
 from auv_smc_ros.core.scenario import load_scenario
 from auv_smc_ros.core.simulation.metrics import trajectory_metrics
@@ -252,6 +254,16 @@ def test_lockstep_with_the_observer_on_the_actuators_wrench_equals_offline():
     np.testing.assert_allclose(result.tau, offline.tau, rtol=0, atol=1e-7)
 
 
+def test_rerun_of_a_bag_of_it_predicts_with_the_actuators_too(tmp_path):
+    # rerun takes the actuator model from the bag's scenario (without it the observer would
+    # read the command, and the commands differ from the second one on).
+    bag = tmp_path / 'survey.mcap'
+    assert main(['mission', '--scenario', 'remus_survey', '--current', '0.3', '90',
+                 '--duration', '4', '--bag', str(bag)]) == 1    # not reached in 4 s
+    result = rerun(bag)
+    assert result.ok and result.compared == 201 and max(result.max_diff) < 1e-9
+
+
 SUPERVISOR_ENVELOPE = [
     Parameter('envelope.transit_speed', value=0.5),
     Parameter('envelope.turning_radius', value=14.5),
@@ -284,7 +296,6 @@ def test_supervisor_checks_every_goal_against_the_envelope(ros_context, policy):
 
 
 def test_mission_command_refuses_an_infeasible_scenario_with_one_line_per_way_point(capsys):
-    from auv_smc_ros.commands import main
     code = main(['mission', '--scenario', 'ros_waypoints', '--actuators', 'remus',
                  '--actuator-model', 'remus100_actuators_fossen', '--duration', '5'])
     assert code == 2

@@ -298,7 +298,7 @@ class _OdometryReplay:
         self._event_stamps = [stamp for stamp, _ in self.events]
         config = controller.config
         self.estimator = StateEstimator(config.estimator, config.vehicle)
-        self.tracker = CurrentTracker(config)
+        self.tracker = CurrentTracker(config, controller.actuators)
         self.baseline = IlosTracker(config)     # controller_type: ilos
         self.applied = np.zeros(2)
         self.applied_current = None       # the current of the last law (the estimator's model)
@@ -460,7 +460,7 @@ def _rerun_ticks(path, source, chosen: str, topics: Dict[str, str], tick_topic: 
     rejected = _rejected_odometry(order)
     config = controller.config
     estimator = StateEstimator(config.estimator, config.vehicle)
-    tracker = CurrentTracker(config)
+    tracker = CurrentTracker(config, controller.actuators)
     baseline = IlosTracker(config)
     samples = sorted(s for s in odom if s not in rejected)
     next_sample = 0

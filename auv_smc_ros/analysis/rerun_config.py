@@ -48,6 +48,9 @@ class ControllerSource:
     final_radius: float
     origin: str
     limits: Any = None    #: ActuatorLimits; None: no limits
+    #: RemusActuators of a scenario flown through them (the current observer's model with
+    #: current.wrench actuators); None: ideal actuators, or a parameter file
+    actuators: Any = None
 
 
 def _matches_node(key: str, node_name: str) -> bool:
@@ -157,7 +160,7 @@ def controller_source(*, scenario: Optional[str] = None, params_file=None,
         chosen = load_scenario(scenario)
         config, radius, origin = chosen.controller, chosen.mission.final_radius, \
             f'scenario {scenario}'
-        limits = chosen.limits
+        limits, actuators = chosen.limits, chosen.remus
     elif params_file is not None:
         params, radius = load_params_file(params_file, node_name)
         limits = node_file_limits(params, params_file, recorded)
@@ -165,12 +168,13 @@ def controller_source(*, scenario: Optional[str] = None, params_file=None,
             {k: v for k, v in params.items() if k.split('.')[0] in CONTROLLER_SECTIONS},
             source=str(params_file))
         origin = f'parameter file {params_file}'
+        actuators = None
         if radius is None and recorded is not None:
             radius = recorded.mission.final_radius
     elif recorded is not None:
         config, radius = recorded.controller, recorded.mission.final_radius
         origin = f"the bag's scenario {recorded.name!r}"
-        limits = recorded.limits
+        limits, actuators = recorded.limits, recorded.remus
     else:
         raise RerunError(f'{bag_name}: no controller configuration: the bag has no '
                          f'{METADATA_NAME!r} metadata record; pass --scenario or --params-file')
@@ -180,4 +184,4 @@ def controller_source(*, scenario: Optional[str] = None, params_file=None,
         raise RerunError(f'final radius unknown: {origin} has no final_radius; pass --dp-radius')
     if not (math.isfinite(radius) and radius > 0):
         raise RerunError(f'final radius must be a finite number > 0, got {radius!r}')
-    return ControllerSource(config, float(radius), origin, limits)
+    return ControllerSource(config, float(radius), origin, limits, actuators)
