@@ -17,7 +17,9 @@ same run on the exact state ``tv_ratio_u``, ``tv_ratio_r``, ``energy_ratio``, ``
 ``peak_ratio_r`` (NaN for a run without a navigation model); with a plant mismatch family
 (issue 22) the ratios to the same run on the nominal plant ``mismatch_tv_ratio_u``,
 ``mismatch_tv_ratio_r``, ``mismatch_energy_ratio`` and that run's success ``nominal_reached``
-(1 or 0; all NaN without a family, and in tables written before them); and two lists per
+(1 or 0; all NaN without a family, and in tables written before them); ``waypoint_turns``
+(the most a run turned while one way-point was its target [turns]; NaN in tables written
+before it); and two lists per
 run, the way-point switch times [s]
 (``switch_times``) and the indices of the way-points given up (``missed_waypoints``), and the
 largest cross-track error of each leg [m] (``cross_track_max``, NaN for a leg not flown), each
@@ -48,6 +50,9 @@ MISMATCH = ('mismatch_tv_ratio_u', 'mismatch_tv_ratio_r', 'mismatch_energy_ratio
 #: level leg, no level-off), and in tables written before them.
 DEPTH = ('depth_rms_level', 'level_off_overshoot', 'max_abs_pitch_deg', 'max_abs_roll_deg',
          'pitch_saturated_fraction', 'shallowest_after_dive')
+#: Float columns a table written before them lacks (NaN there, absent from its metrics dicts):
+#: the most a run turned while one way-point was its target [turns] (issue 22).
+LATER = ('waypoint_turns',)
 #: Float columns, always present.
 FLOATS = ('final_distance', 'final_speed', 'max_abs_tau_u', 'max_abs_tau_r', 'tv_tau_u',
           'tv_tau_r', 'control_energy', 'duration', 'hold_fraction')
@@ -57,12 +62,12 @@ FLAGS = ('reached', 'goal_failed', 'held', 'visited', 'reached_held')
 LISTS = {'switch_times': np.float64, 'missed_waypoints': np.int64,
          'cross_track_max': np.float64}
 #: Per-run columns in file order.
-RUN_COLUMNS = (('seed',) + FLAGS + OPTIONAL_TIMES + FLOATS + RATIOS + MISMATCH + DEPTH
+               + LATER + ('samples',) + tuple(LISTS))
                + ('samples',) + tuple(LISTS))
 _DTYPES = dict({'seed': np.int64, 'samples': np.int64},
                **{name: np.bool_ for name in FLAGS},
                **{name: np.float64 for name in OPTIONAL_TIMES + FLOATS + RATIOS + MISMATCH
-                  + DEPTH},
+                  + DEPTH + LATER},
                **LISTS,
                **{f'{name}_counts': np.int64 for name in LISTS})
 
@@ -80,7 +85,7 @@ class RunTable:
     """
 
     def __init__(self, columns: Mapping[str, np.ndarray]) -> None:
-        missing = sorted(set(_DTYPES) - set(columns) - set(MISMATCH) - set(DEPTH))
+        missing = sorted(set(_DTYPES) - set(columns) - set(MISMATCH) - set(DEPTH + LATER))
         if missing:
             raise ConfigError(f'run table: missing column(s) {", ".join(missing)}')
         runs = np.size(columns['seed'])
@@ -142,7 +147,7 @@ class RunTable:
             for name in OPTIONAL_TIMES + RATIOS:
                 value = float(self[name][i])
                 row[name] = None if np.isnan(value) else value
-            row.update({name: float(self[name][i]) for name in MISMATCH + DEPTH
+            row.update({name: float(self[name][i]) for name in MISMATCH + DEPTH + LATER
                         if not np.isnan(self[name][i])})   # a family's, a 6-DOF run's
             for name in FLOATS:
                 row[name] = float(self[name][i])
@@ -163,7 +168,7 @@ def table_from_metrics(seeds: Sequence[int], metrics: Sequence[Mapping]) -> RunT
         columns[name] = [np.nan if x is None else x for v in values for x in v]
     for name in OPTIONAL_TIMES:
         columns[name] = [np.nan if m[name] is None else float(m[name]) for m in metrics]
-    for name in RATIOS + MISMATCH + DEPTH:
+    for name in RATIOS + MISMATCH + DEPTH + LATER:
         columns[name] = [np.nan if m.get(name) is None else float(m[name]) for m in metrics]
     for name in FLOATS:
         columns[name] = [float(m[name]) for m in metrics]
@@ -234,7 +239,7 @@ def arrow_table(table: RunTable, labels: Optional[Mapping[str, str]] = None):
         if name in LISTS:
             offsets = np.concatenate([[0], np.cumsum(table[f'{name}_counts'])]).astype(np.int32)
             arrays.append(pa.ListArray.from_arrays(pa.array(offsets), pa.array(table[name])))
-        elif name in OPTIONAL_TIMES + RATIOS + MISMATCH:
+        elif name in OPTIONAL_TIMES + RATIOS + MISMATCH + LATER:
             values = table[name]
             arrays.append(pa.array(values, mask=np.isnan(values)))
         else:
@@ -266,7 +271,7 @@ def csv_rows(table: RunTable, prefix: str) -> Iterable[str]:
     columns = ('reached', 'time_to_ball', 'final_distance', 'final_speed', 'tv_tau_u',
                'tv_tau_r', 'control_energy', 'max_abs_tau_u', 'max_abs_tau_r',
                'dp_engaged_time', 'held', 'hold_fraction') + RATIOS \
-        + ('visited', 'reached_held') + MISMATCH
+        + ('visited', 'reached_held') + MISMATCH + LATER
     legs = table.lists('cross_track_max')   # the largest of a run's legs: cross_track
     for i in range(len(table)):
         values = []
@@ -284,10 +289,10 @@ def csv_rows(table: RunTable, prefix: str) -> Iterable[str]:
 #: The header of ``runs.csv`` after the label columns.
 CSV_HEADER = ('seed,reached,time_to_ball,final_distance,final_speed,tv_tau_u,tv_tau_r,'
               'control_energy,max_abs_tau_u,max_abs_tau_r,dp_engaged_time,held,hold_fraction,'
-              + ','.join(RATIOS) + ',visited,reached_held,' + ','.join(MISMATCH)
+              + ','.join(RATIOS) + ',visited,reached_held,' + ','.join(MISMATCH + LATER)
               + ',cross_track')
 
 __all__ = ['arrow_table', 'concat_tables', 'CSV_HEADER', 'csv_rows', 'DEPTH', 'FLAGS', 'FLOATS',
-           'LISTS', 'MISMATCH', 'OPTIONAL_TIMES', 'parquet_available', 'ParquetWriter', 'RATIOS',
-           'RUN_COLUMNS', 'RunTable', 'table_from_bytes', 'table_from_metrics',
+           'LATER', 'LISTS', 'MISMATCH', 'OPTIONAL_TIMES', 'parquet_available', 'ParquetWriter',
+           'RATIOS', 'RUN_COLUMNS', 'RunTable', 'table_from_bytes', 'table_from_metrics',
            'table_to_bytes']

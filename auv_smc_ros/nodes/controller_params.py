@@ -38,6 +38,8 @@ _DESCRIPTIONS = {
                     '[rad/s]; 0: the (16) of the paper',
     'dp.steerage_speed': 'DP for a fin-steered vehicle: least surge speed outside the ball, '
                          'stop and hold the heading inside [m/s]; 0: the law of the paper',
+    'dp.steerage_current': 'fin-steered DP: share [0, 1] of the estimated current along the '
+                           'hull added to the steerage speed (1: held through the water)',
     'waypoint.u_d': 'transit surge speed u_d, eq. (45) [m/s]',
     'waypoint.c': 'transit bearing surface slope c, eq. (46) [1/s]',
     'waypoint.W1': 'transit surge reaching gain W1_bar, eq. (47) [m/s^2]',
@@ -92,6 +94,9 @@ _DESCRIPTIONS = {
     'ilos.surge_integral_limit': 'baseline surge-speed integral clamp [m], > 0',
     'current.input': 'offline and harness runs only: truth feeds the true current to '
                      'current_input; none',
+    'current.wrench': 'forces the current observer predicts with: command (tau_u as commanded) '
+                      'or actuators (what the model of the propeller and rudder in actuators.* '
+                      'exerts: allocation, lag, servo)',
     'vehicle.m': 'nominal mass [kg]',
     'vehicle.Iz': 'nominal yaw inertia [kg m^2]',
     'vehicle.X_udot': 'nominal surge added mass [kg]',
@@ -182,9 +187,10 @@ class ControllerSettings:
         self.diagnostics_period = _positive(values, 'diagnostics_period')
         self.max_stamp_jump = _positive(values, 'max_stamp_jump')
         self.wait_for_plan = bool(values['wait_for_plan'])
-        self.vehicle_limits = vehicle_limits(
-            actuators_from_parameters(values, 'controller parameters'),
-            float(values['cruise_speed']))
+        #: the vehicle's actuators: its default limits, and with current.wrench actuators
+        #: the model the current observer predicts the exerted wrench with
+        self.actuators = actuators_from_parameters(values, 'controller parameters')
+        self.vehicle_limits = vehicle_limits(self.actuators, float(values['cruise_speed']))
         self.limits = node_limits(values['max_surge_force'], values['max_yaw_torque'],
                                   self.vehicle_limits)
         self.command_deadline = float(values['command_deadline'])

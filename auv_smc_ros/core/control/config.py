@@ -77,6 +77,12 @@ class DPGains:
         outside the ball the surge reference never drops below this speed [m/s], inside it is
         zero and the heading is held (into the current when one is estimated); 0 (default):
         the paper's law.
+    steerage_current : float
+        Fin-steered DP in a current: the share [0, 1] of a following estimated current along
+        the hull added to the steerage speed, so the least speed is held through the water (1)
+        rather than over the ground (0, default): in a following current a ground speed of u_s
+        leaves the rudder u_s - |V_c| of water speed, and its authority falls with its square
+        (a head current is not taken off: the vehicle must still close the distance).
 
     """
 
@@ -89,13 +95,17 @@ class DPGains:
     settle: float = 0.0
     turn_rate: float = 0.0
     steerage_speed: float = 0.0
+    steerage_current: float = 0.0
 
     def __post_init__(self) -> None:
         """Validate every gain is finite and positive (settle and the envelope terms >= 0)."""
         for name in ('k', 'c1', 'c2', 'W1', 'W2', 'phi'):
             _positive(f'dp.{name}', getattr(self, name))
-        for name in ('settle', 'turn_rate', 'steerage_speed'):
+        for name in ('settle', 'turn_rate', 'steerage_speed', 'steerage_current'):
             _non_negative(f'dp.{name}', getattr(self, name))
+        if self.steerage_current > 1.0:
+            raise ConfigError(f'dp.steerage_current must be in [0, 1], got '
+                              f'{self.steerage_current!r}')
 
 
 @dataclass(frozen=True)
@@ -155,6 +165,13 @@ class CurrentInput(enum.Enum):
     TRUTH = 'truth'   #: offline and in the harness: the plant's true current (an ideal sensor)
 
 
+class CurrentWrench(enum.Enum):
+    """The surge and sway forces the current observer predicts the motion with."""
+
+    COMMAND = 'command'       #: the commanded tau_u (the paper's ideal actuators)
+    ACTUATORS = 'actuators'   #: what the controller's model of the propeller and rudder exerts
+
+
 @dataclass(frozen=True)
 class CurrentCompensation:
     """
@@ -180,6 +197,11 @@ class CurrentCompensation:
     input : CurrentInput
         Offline and harness runs: ``truth`` gives the controller the plant's true current on
         its current input (a DVL water-track); ``none`` (default): no input.
+    wrench : CurrentWrench
+        The forces the observer predicts with: ``command`` (default), the commanded tau_u;
+        ``actuators``, with REMUS actuators, the wrench the controller's copy of the propeller
+        and rudder exerts (:mod:`~auv_smc_ros.core.control.actuator_prediction`: the allocator's
+        inversion, the propeller lag, the servo); with ideal actuators it is the command.
 
     """
 
@@ -189,10 +211,12 @@ class CurrentCompensation:
     max_speed: float = MAX_CURRENT_SPEED
     bound_speed: float = 0.0
     input: CurrentInput = CurrentInput.NONE  # noqa: A003 (the field's name in the files)
+    wrench: CurrentWrench = CurrentWrench.COMMAND
 
     def __post_init__(self) -> None:
         """Validate every field (ConfigError naming it)."""
-        for name, enum_type in (('estimator', CurrentEstimator), ('input', CurrentInput)):
+        for name, enum_type in (('estimator', CurrentEstimator), ('input', CurrentInput),
+                                ('wrench', CurrentWrench)):
             value = getattr(self, name)
             if not isinstance(value, enum_type):
                 try:

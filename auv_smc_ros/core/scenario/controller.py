@@ -18,7 +18,8 @@ from auv_smc_ros.core.guidance.los import ILOS_GAIN_NAMES, IlosGains
 from auv_smc_ros.core.model.vehicle import VehicleParams
 from auv_smc_ros.core.scenario.sections import flatten, Section, unflatten
 
-DP_GAIN_NAMES = ('k', 'c1', 'c2', 'W1', 'W2', 'phi', 'settle', 'turn_rate', 'steerage_speed')
+DP_GAIN_NAMES = ('k', 'c1', 'c2', 'W1', 'W2', 'phi', 'settle', 'turn_rate', 'steerage_speed',
+                 'steerage_current')
 CURRENT_NUMBER_NAMES = ('bandwidth', 'damping', 'max_speed', 'bound_speed')
 WAYPOINT_GAIN_NAMES = ('u_d', 'c', 'W1', 'W2', 'phi', 'turn_rate')
 
@@ -49,7 +50,8 @@ def parse_controller(data: Any, vehicle: VehicleParams, source: str = '<controll
     try:
         current = CurrentCompensation(
             estimator=cur.get('estimator', defaults.estimator.value),
-            input=cur.get('input', defaults.input.value), **numbers)
+            input=cur.get('input', defaults.input.value),
+            wrench=cur.get('wrench', defaults.wrench.value), **numbers)
     except ConfigError as err:
         raise ConfigError(f'{source}: {c.name("")}{err}' if where else f'{source}: {err}') \
             from None
@@ -109,7 +111,8 @@ def controller_to_mapping(config: ControllerConfig) -> dict:
         'estimator': config.estimator.as_mapping(),
         'current': {'estimator': config.current.estimator.value,
                     **{k: float(getattr(config.current, k)) for k in CURRENT_NUMBER_NAMES},
-                    'input': config.current.input.value},
+                    'input': config.current.input.value,
+                    'wrench': config.current.wrench.value},
         'controller_type': config.controller_type.value,
         'ilos': {k: float(getattr(config.ilos, k)) for k in ILOS_GAIN_NAMES},
     }
