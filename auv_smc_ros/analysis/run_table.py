@@ -62,8 +62,8 @@ FLAGS = ('reached', 'goal_failed', 'held', 'visited', 'reached_held')
 LISTS = {'switch_times': np.float64, 'missed_waypoints': np.int64,
          'cross_track_max': np.float64}
 #: Per-run columns in file order.
+RUN_COLUMNS = (('seed',) + FLAGS + OPTIONAL_TIMES + FLOATS + RATIOS + MISMATCH + DEPTH
                + LATER + ('samples',) + tuple(LISTS))
-               + ('samples',) + tuple(LISTS))
 _DTYPES = dict({'seed': np.int64, 'samples': np.int64},
                **{name: np.bool_ for name in FLAGS},
                **{name: np.float64 for name in OPTIONAL_TIMES + FLOATS + RATIOS + MISMATCH
