@@ -149,6 +149,5 @@ def surface_allocation(state: tuple, a, v_north: float = 0.0,
                             False, False, True)
 
 
-
 __all__ = ['allocate_sixdof', 'allocation_values', 'SixDofAllocation', 'surface_allocation',
            'water_velocity']
