@@ -3,9 +3,11 @@ Closed loop on the 6-DOF plant: the paper's horizontal laws beside the diving la
 
 At every control instant t_k = k T_c, in the order of :func:`~auv_smc_ros.core.simulation.
 simulate.simulate`: the supervisor updates sigma from the horizontal position (42)-(44); the
-paper's laws (:func:`~auv_smc_ros.core.control.command.control_for_plan`, unchanged) compute
-(tau_u, tau_r) on the horizontal state of :func:`~auv_smc_ros.core.model.sixdof.horizontal_state`
-(limited as the controller node limits them); the depth reference of the current leg
+command of the instant is :class:`~auv_smc_ros.core.control.sixdof_command.SixDofLaws`' (the
+controller node's with ``plant: 6dof``: one source): the paper's laws
+(:func:`~auv_smc_ros.core.control.command.control_for_plan`, unchanged) compute (tau_u, tau_r) on
+the horizontal state of :func:`~auv_smc_ros.core.model.sixdof.horizontal_state` (limited as the
+controller node limits them); the depth reference of the current leg
 (:func:`~auv_smc_ros.core.guidance.depth.leg_reference`: the glide path from the previous
 way-point's depth, or the start depth, to the current way-point's) goes to the diving law
 (:func:`~auv_smc_ros.core.control.diving.diving_law`), which gives tau_q with the same tau_u,
@@ -37,20 +39,17 @@ from dataclasses import dataclass, replace
 import math
 from typing import Callable, Optional, Sequence, Tuple
 
-from auv_smc_ros.core.bounds import command_bound
-from auv_smc_ros.core.control.command import ActuatorLimits, limit_command
-from auv_smc_ros.core.control.command import control_for_plan
+from auv_smc_ros.core.control.command import ActuatorLimits
 from auv_smc_ros.core.control.config import ControllerConfig
 from auv_smc_ros.core.control.current_observer import clip_speed, CurrentTracker
-from auv_smc_ros.core.control.diving import diving_law, DivingGains
-from auv_smc_ros.core.control.smc import waypoint_control
+from auv_smc_ros.core.control.diving import DivingGains
+from auv_smc_ros.core.control.sixdof_command import SixDofLaws
 from auv_smc_ros.core.errors import ConfigError, RunError
-from auv_smc_ros.core.guidance.depth import (DepthReference, glide_length, glide_profile,
-                                             GlidePath, leg_points, leg_reference)
+from auv_smc_ros.core.guidance.depth import GlidePath, leg_points
 from auv_smc_ros.core.guidance.los import IlosTracker
-from auv_smc_ros.core.guidance.station import loiter_aim, Station
+from auv_smc_ros.core.guidance.station import Station
 from auv_smc_ros.core.guidance.supervisor import trajectory_sigma, WaypointSupervisor
-from auv_smc_ros.core.guidance.waypoints import BALL_TOLERANCE, Mission, WaypointEvent
+from auv_smc_ros.core.guidance.waypoints import Mission, WaypointEvent
 from auv_smc_ros.core.model import sixdof_scalar as scalar
 from auv_smc_ros.core.model.sixdof import (actuated_step, horizontal_state,
                                            initial_actuated_state, plant_step, SixDofPlant,
@@ -136,91 +135,44 @@ class SixDofTrajectory:
     pitch_moment_limit: float = math.inf
 
 
-def _velocity_ne(state: tuple) -> Tuple[float, float]:
-    rot = scalar.rotation(state[3], state[4], state[5])
-    u, v, w = state[6], state[7], state[8]
-    return rot[0] * u + rot[1] * v + rot[2] * w, rot[3] * u + rot[4] * v + rot[5] * w
-
-
 class _Loop:
-    """The laws, the supervisor and the plant of one run (the state of :func:`simulate_sixdof`)."""
+    """The supervisor, the observer and the laws of one run (:func:`simulate_sixdof`'s state)."""
 
     def __init__(self, mission: DepthMission, controller: ControllerConfig, diving: DivingGains,
                  plant: SixDofPlant, start, limits, nominal, current_input,
                  declared_current) -> None:
-        self.mission, self.controller, self.diving, self.plant = mission, controller, diving, \
-            plant
+        self.mission, self.controller, self.plant = mission, controller, plant
         self.supervisor = WaypointSupervisor(mission.mission)
-        self.limits = ActuatorLimits() if limits is None else limits
-        self.bound = command_bound(controller.vehicle)
         self.tracker, self.baseline = CurrentTracker(controller), IlosTracker(controller)
-        self.nominal = plant.vehicle if nominal is None else nominal
         self.current_input = current_input
         self.declared = (0.0, 0.0) if declared_current is None else \
             (float(declared_current[0]), float(declared_current[1]))
         self.start = start
-        station = mission.station
-        self.loiter_laws = replace(controller, waypoint=replace(controller.waypoint,
-                                                                u_d=station.speed))
-        self.final_laws = controller if not station.loiters else replace(controller, dp=replace(
-            controller.dp, steerage_speed=max(controller.dp.steerage_speed, station.speed)))
-        self.loitering = False
+        self.laws = SixDofLaws(controller, diving, plant.vehicle if nominal is None else nominal,
+                               mission.glide, mission.station, mission.mission.final_radius,
+                               limits, float(start[2]))
         self.tau2 = np.zeros(2)
-        self.depth_reference = float(start[2])   # the last reference depth [m]
-        self.arc, self.arc_start, self.last_xy = 0.0, 0.0, None
 
-    def _horizontal(self, t: float, h: np.ndarray, current):
-        """Return the horizontal laws' output: the plan's law, or the loiter's."""
-        plan, goal = self.supervisor.plan, self.mission.mission.waypoints[-1]
-        station = self.mission.station
-        if station.loiters and plan.shape[0] == 1 and not self.loitering:
-            reach = self.mission.mission.final_radius + BALL_TOLERANCE
-            self.loitering = math.hypot(h[0] - goal[0], h[1] - goal[1]) <= reach
-        if self.loitering and plan.shape[0] == 1:
-            aim = np.array(loiter_aim(h[:2], h[2], goal, station))
-            return waypoint_control(h, aim, self.loiter_laws, current)
-        laws = self.final_laws if plan.shape[0] == 1 else self.controller
-        return control_for_plan(h, plan, self.mission.mission.final_radius, laws, current,
-                                self.baseline, t)
-
-    def _loiter_reference(self, state: tuple) -> DepthReference:
-        """Return the loiter's depth reference: the glide along the arc flown, then a hold."""
-        if self.last_xy is None:                         # the loiter begins
-            self.arc_start, self.arc = self.depth_reference, 0.0
-        else:
-            self.arc += math.hypot(state[0] - self.last_xy[0], state[1] - self.last_xy[1])
-        self.last_xy = (state[0], state[1])
-        goal, glide = self.mission.depths[-1], self.mission.glide
-        change = goal - self.arc_start
-        offset, slope, curvature = glide_profile(self.arc, change, glide)
-        depth = goal if self.arc >= glide_length(change, glide) else self.arc_start + offset
-        return DepthReference(depth, slope, curvature, math.hypot(*_velocity_ne(state)), goal)
+    @property
+    def loitering(self) -> bool:
+        """Tell whether the goal is held by loitering."""
+        return self.laws.loitering
 
     def command(self, t: float, x: np.ndarray):
         """Return ``(tau (3,), sigma, law output, diving output, reference)`` at t."""
         sigma = trajectory_sigma(self.supervisor.update(t, x[:2]), self.supervisor)
-        h = horizontal_state(x)
-        current = self.tracker.update(h, t, self.tau2)
+        current = self.tracker.update(horizontal_state(x), t, self.tau2)
         given = None           # the diving law's current: the current input's only
         if self.current_input is not None:
             current = given = clip_speed(*self.current_input(t),
                                          self.controller.current.max_speed)
-        out = self._horizontal(t, h, current)
-        command = limit_command(out.tau_u, out.tau_r, self.limits, out, self.bound)
-        self.tau2 = np.array((command.tau_u, command.tau_r), dtype=float)
-        state = tuple(x.tolist())
-        mission = self.mission
-        if self.loitering and self.supervisor.plan.shape[0] == 1:
-            reference = self._loiter_reference(state)
-        else:
-            a, b = leg_points(self.start, mission.mission.waypoints, mission.depths,
-                              self.supervisor.sigma)
-            reference = leg_reference(state[:2], _velocity_ne(state), a, b, mission.glide)
-        self.depth_reference = reference.depth
-        dive = diving_law(state, reference, self.tau2[0], self.tau2[1], self.nominal,
-                          self.diving, None if given is None
-                          else (float(given[0]), float(given[1])))
-        return np.array((self.tau2[0], dive.tau_q, self.tau2[1])), sigma, out, dive, reference
+        mission, plan = self.mission, self.supervisor.plan
+        leg = leg_points(self.start, mission.mission.waypoints, mission.depths,
+                         self.supervisor.sigma)
+        step = self.laws.command(t, x, plan, mission.depths[mission.mission.n - plan.shape[0]:],
+                                 leg, current, given, self.baseline)
+        self.tau2 = np.array((step.tau[0], step.tau[2]), dtype=float)
+        return step.tau, sigma, step.output, step.dive, step.reference
 
 
 def _plant_current(plant: SixDofPlant, t: float) -> Tuple[float, float]:
