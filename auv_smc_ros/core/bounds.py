@@ -12,6 +12,10 @@ the value and the bound), and every command is held to :func:`command_bound`.
 * :data:`MAX_SPEED`: |u|, |v| 50 m/s, twenty times a REMUS 100's top speed (2.5 m/s) and above
   any underwater vehicle's.
 * :data:`MAX_YAW_RATE`: |r| 10 rad/s (573 deg/s); the paper's runs stay below 0.8 rad/s.
+* The 6-DOF plant (:func:`check_sixdof_state`): |z| :data:`MAX_DEPTH` 11 km (the deepest ocean;
+  above the surface as far), |w| :data:`MAX_SPEED`, |p|, |q| :data:`MAX_YAW_RATE`, |roll|
+  :data:`MAX_ROLL` 90 deg (a REMUS beyond it is capsized), |pitch| :data:`MAX_PITCH` 80 deg (the
+  largest pitch limit a scenario's depth envelope accepts).
 * :func:`command_bound`: the surge force and yaw torque that accelerate the vehicle by
   :data:`MAX_SURGE_ACCELERATION` (100 m/s^2, about 10 g) and :data:`MAX_YAW_ACCELERATION`
   (100 rad/s^2) from rest: 3141 N and 833 N m for the REMUS 100, 70 and 40 times the largest
@@ -29,6 +33,11 @@ MAX_POSITION = 1e7
 MAX_SPEED = 50.0
 #: Largest accepted |r| [rad/s].
 MAX_YAW_RATE = 10.0
+#: Largest accepted |z| of a 6-DOF position [m] (NED, down).
+MAX_DEPTH = 11000.0
+#: Largest accepted |roll| [rad] and |pitch| [rad] of a 6-DOF attitude.
+MAX_ROLL = math.radians(90.0)
+MAX_PITCH = math.radians(80.0)
 #: Surge acceleration from rest that sets the default surge force bound [m/s^2].
 MAX_SURGE_ACCELERATION = 100.0
 #: Yaw acceleration from rest that sets the default yaw torque bound [rad/s^2].
@@ -109,3 +118,29 @@ def command_bound(vehicle) -> tuple:
     """
     return (float(vehicle.inv_M1) * MAX_SURGE_ACCELERATION,
             float(vehicle.inv_M3) * MAX_YAW_ACCELERATION)
+
+
+#: Bound of each 6-DOF state component ``[x, y, z, phi, theta, psi, u, v, w, p, q, r]``.
+SIXDOF_STATE_BOUNDS = (MAX_POSITION, MAX_POSITION, MAX_DEPTH, MAX_ROLL, MAX_PITCH, math.inf,
+                       MAX_SPEED, MAX_SPEED, MAX_SPEED, MAX_YAW_RATE, MAX_YAW_RATE,
+                       MAX_YAW_RATE)
+_SIXDOF_UNITS = ('m', 'm', 'm', 'rad', 'rad', 'rad', 'm/s', 'm/s', 'm/s', 'rad/s', 'rad/s',
+                 'rad/s')
+_SIXDOF_NAMES = ('x', 'y', 'z', 'phi', 'theta', 'psi', 'u', 'v', 'w', 'p', 'q', 'r')
+
+
+def check_sixdof_state(state: Sequence[float], names: Optional[Sequence[str]] = None
+                       ) -> Optional[OutOfBounds]:
+    """
+    Check a 6-DOF state ``[x, y, z, phi, theta, psi, u, v, w, p, q, r]`` against its bounds.
+
+    Returns the first component that is not finite or beyond :data:`SIXDOF_STATE_BOUNDS`
+    (``names``: the field names for the message, default the state's), else None.
+    """
+    values = state.tolist() if hasattr(state, 'tolist') else list(state)
+    names = names or _SIXDOF_NAMES
+    for name, value, bound, unit in zip(names, values, SIXDOF_STATE_BOUNDS, _SIXDOF_UNITS):
+        problem = check_value(name, value, bound, unit)
+        if problem is not None:
+            return problem
+    return None

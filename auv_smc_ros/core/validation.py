@@ -15,7 +15,8 @@ from collections import deque
 import math
 from typing import Mapping, NamedTuple, Optional, Sequence
 
-from auv_smc_ros.core.bounds import check_value, MAX_POSITION, MAX_SPEED, MAX_YAW_RATE
+from auv_smc_ros.core.bounds import (check_value, MAX_DEPTH, MAX_POSITION, MAX_SPEED,
+                                     MAX_YAW_RATE)
 
 #: Largest accepted deviation of the odometry quaternion's norm from 1.
 QUATERNION_TOLERANCE = 1e-3
@@ -25,6 +26,10 @@ ODOMETRY_BOUNDS = {
     'pose.pose.position.x': (MAX_POSITION, 'm'), 'pose.pose.position.y': (MAX_POSITION, 'm'),
     'twist.twist.linear.x': (MAX_SPEED, 'm/s'), 'twist.twist.linear.y': (MAX_SPEED, 'm/s'),
     'twist.twist.angular.z': (MAX_YAW_RATE, 'rad/s'),
+    # The 6-DOF plant's (the controller reads them with plant: 6dof).
+    'pose.pose.position.z': (MAX_DEPTH, 'm'), 'twist.twist.linear.z': (MAX_SPEED, 'm/s'),
+    'twist.twist.angular.x': (MAX_YAW_RATE, 'rad/s'),
+    'twist.twist.angular.y': (MAX_YAW_RATE, 'rad/s'),
 }
 
 

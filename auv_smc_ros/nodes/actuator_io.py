@@ -11,7 +11,9 @@ which odometry it answers, and the lockstep simulator needs that to pair each co
 control instant; one message also applies both set-points at the same instant, and the names
 make the mapping explicit (the same type robot_state_publisher, Foxglove and rqt read).
 ``actuator_states`` (the simulator's actual propeller speed and rudder angle) uses the same
-layout.
+layout. On the 6-DOF plant (``plant: 6dof``) a third joint, the stern planes
+(:data:`STERN_JOINT`), carries their angle in ``position`` [rad] (the sign of
+:mod:`~auv_smc_ros.core.model.sixdof_actuators`, whose ``M_uuds`` gives the moment).
 
 The model's parameters are the file's (``config/remus100_actuators.yaml``) flattened:
 ``actuators.propeller.diameter``, ..., ``actuators.rudder.max_angle_deg``, ...; the simulator
@@ -29,6 +31,7 @@ from sensor_msgs.msg import JointState
 #: Default joint names of the set-points.
 PROPELLER_JOINT = 'propeller'
 RUDDER_JOINT = 'rudder'
+STERN_JOINT = 'stern_planes'
 
 #: rpm -> rad/s.
 RPM_TO_RAD_S = 2.0 * math.pi * RPM_TO_RPS
@@ -76,14 +79,22 @@ def actuator_parameters(actuators: RemusActuators) -> Dict[str, float]:
 
 
 def actuator_message(rpm: float, rudder: float, stamp, names: Sequence[str],
-                     frame_id: str = '', out: Optional[JointState] = None) -> JointState:
-    """Build a JointState: the propeller's speed [rpm -> rad/s] and the rudder's angle [rad]."""
+                     frame_id: str = '', out: Optional[JointState] = None,
+                     stern: Optional[float] = None) -> JointState:
+    """
+    Build a JointState: the propeller's speed [rpm -> rad/s] and the rudder's angle [rad].
+
+    Three ``names``: the stern planes' angle ``stern`` [rad] as well (the 6-DOF plant).
+    """
     msg = JointState() if out is None else out
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
     msg.name = list(names)
     msg.position = [math.nan, float(rudder)]
     msg.velocity = [float(rpm) * RPM_TO_RAD_S, math.nan]
+    if len(names) == 3:
+        msg.position.append(float(stern))
+        msg.velocity.append(math.nan)
     msg.effort = []
     return msg
 
@@ -93,12 +104,13 @@ def actuator_values(msg: JointState,
     """
     Return ``((rpm, rudder), None)`` from an actuator JointState, or ``(None, reason)``.
 
-    The reason names what is wrong: a missing joint, arrays of the wrong length, a non-finite
+    Three ``names`` (propeller, rudder, stern planes): ``((rpm, rudder, stern), None)``. The
+    reason names what is wrong: a missing joint, arrays of the wrong length, a non-finite
     set-point.
     """
-    propeller, rudder = names
+    propeller, rudder = names[:2]
     joints = list(msg.name)
-    for joint in (propeller, rudder):
+    for joint in names:
         if joint not in joints:
             return None, f'no joint {joint!r} in name {joints!r}'
     i, j = joints.index(propeller), joints.index(rudder)
@@ -110,8 +122,14 @@ def actuator_values(msg: JointState,
         return None, f'velocity[{propeller}] is {speed!r}'
     if not math.isfinite(angle):
         return None, f'position[{rudder}] is {angle!r}'
+    if len(names) == 3:
+        stern = float(msg.position[joints.index(names[2])])
+        if not math.isfinite(stern):
+            return None, f'position[{names[2]}] is {stern!r}'
+        return (speed / RPM_TO_RAD_S, angle, stern), None
     return (speed / RPM_TO_RAD_S, angle), None
 
 
 __all__ = ['actuator_message', 'actuator_parameters', 'actuator_specs', 'actuator_values',
-           'actuators_from_parameters', 'PROPELLER_JOINT', 'RPM_TO_RAD_S', 'RUDDER_JOINT']
+           'actuators_from_parameters', 'PROPELLER_JOINT', 'RPM_TO_RAD_S', 'RUDDER_JOINT',
+           'STERN_JOINT']

@@ -14,6 +14,7 @@ from auv_smc_ros.core.errors import ConfigError, InputError, one_line
 from auv_smc_ros.core.resources import load_yaml
 from auv_smc_ros.nodes.conversions import odometry_fields, time_to_ns
 from auv_smc_ros.nodes.environment import dds_defaults
+from auv_smc_ros.nodes.sixdof_conversions import sixdof_odometry_fields
 import rclpy
 from rclpy.exceptions import (InvalidParameterTypeException,
                               InvalidParameterValueException)
@@ -310,14 +311,15 @@ def _run(name: str, description: str, make_node: Callable[[], Node], argv: List[
     return 0
 
 
-def check_odometry(node, gate, msg, max_stamp_jump: float):
+def check_odometry(node, gate, msg, max_stamp_jump: float, sixdof: bool = False):
     """
     Pass an ``odom`` message through an :class:`~auv_smc_ros.core.validation.OdometryGate`.
 
     Returns ``(stamp_ns, rejection)``; a re-synchronisation of the stamps is logged on ``node``.
+    ``sixdof``: the 6-DOF plant's fields too (z, w, p, q).
     """
     stamp_ns = time_to_ns(msg.header.stamp)
-    fields, quaternion = odometry_fields(msg)
+    fields, quaternion = (sixdof_odometry_fields if sixdof else odometry_fields)(msg)
     gate.max_stamp_jump_s = max_stamp_jump
     rejection = gate.check(fields, quaternion, stamp_ns)
     if gate.resynchronised:

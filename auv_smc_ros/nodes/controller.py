@@ -45,6 +45,14 @@ faster than ``current.max_speed``, another frame) is logged naming the field and
 counted; one older than ``current_input_timeout`` (node clock) is dropped with a WARN on
 /diagnostics and the controller falls back to its own estimate.
 
+The 6-DOF plant (``plant: 6dof``, ``depth``; :mod:`~auv_smc_ros.nodes.controller_sixdof`):
+odometry with depth, roll, pitch and six velocities (an absurd roll or pitch, or z, w, p, q
+beyond :mod:`~auv_smc_ros.core.bounds`, refused as the other fields are); the plan's pose z the
+way-points' depths; the command of :class:`~auv_smc_ros.core.control.sixdof_command.SixDofLaws`
+(the offline loop's) puts the diving law's pitch moment on torque.y beside tau_u and tau_r;
+/diagnostics adds the depth error, the largest |pitch| and |roll| and the pitch moment's
+saturation. ``control_trigger: odom`` and no estimator only.
+
 The parameters and their validation are in :mod:`auv_smc_ros.nodes.controller_params`.
 """
 
@@ -55,20 +63,23 @@ from auv_smc_ros.core.control.current_observer import clip_speed, CurrentTracker
 from auv_smc_ros.core.estimation.estimator import StateEstimator
 from auv_smc_ros.core.guidance.los import IlosTracker
 from auv_smc_ros.core.guidance.points import validate_points
-from auv_smc_ros.core.model.currents import check_earth_vector
+from auv_smc_ros.core.model.sixdof import horizontal_state
 from auv_smc_ros.core.validation import OdometryGate, RateMonitor, Rejection
 from auv_smc_ros.nodes import diagnostics, qos
 from auv_smc_ros.nodes.boundary import Boundary
 from auv_smc_ros.nodes.common import (check_odometry, on_clock_jump_back, run_node,
                                       ThrottledLog)
+from auv_smc_ros.nodes.controller_current import take_current_input
 from auv_smc_ros.nodes.controller_params import (CLOCKED_TRIGGERS, controller_specs,
                                                  ControllerSettings, TRIGGER_TICK, TRIGGER_TIMER)
+from auv_smc_ros.nodes.controller_sixdof import attitude_rejection, SixDofControl
 from auv_smc_ros.nodes.controller_status import controller_status
 from auv_smc_ros.nodes.conversions import (header_stamp_and_body, ns_to_time,
                                            odometry_to_state, path_to_points, time_to_ns,
                                            wrench_command)
 from auv_smc_ros.nodes.deadlines import ControllerTiming
 from auv_smc_ros.nodes.params import ParameterSet
+from auv_smc_ros.nodes.sixdof_conversions import odometry_to_sixdof, path_to_points3
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry, Path
@@ -88,6 +99,9 @@ class ControllerNode(Node):
                                    on_change=self._on_settings)
         self.enabled = True
         self.plan = np.empty((0, 2))
+        self.plan_z = np.empty(0)            # the plan's depths (plant 6dof)
+        # plant 6dof: the diving law beside the horizontal laws (None: the 3-DOF plant).
+        self.sixdof = SixDofControl(self.settings) if self.settings.depth is not None else None
         self.plan_stamp_ns: Optional[int] = None
         self.pending_odom: Optional[Odometry] = None
         self.last_odom_time = None
@@ -170,27 +184,12 @@ class ControllerNode(Node):
         """Give the observer the new gains after an accepted change (it keeps its estimate)."""
         self.tracker.config = settings.config
         self.baseline.config = settings.config
+        if self.sixdof is not None:
+            self.sixdof.reconfigure(settings)
 
     def on_current_input(self, msg: TwistStamped) -> None:
         """Take an external current (earth frame); refuse a bad one, keeping the last good."""
-        linear, angular = msg.twist.linear, msg.twist.angular
-        settings = self.settings
-        v_north, v_east, v_down = self.boundary.vector_in(linear.x, linear.y, linear.z)
-        reason = check_earth_vector(v_north, v_east, v_down, msg.header.frame_id,
-                                    settings.frame_id, where='twist.linear',
-                                    max_speed=settings.config.current.max_speed)
-        if reason is None and (angular.x, angular.y, angular.z) != (0.0, 0.0, 0.0):
-            reason = (f'twist.angular is {[angular.x, angular.y, angular.z]!r}: a current is '
-                      'irrotational (angular must be 0)')
-        if reason is not None:
-            self.rejected_current_inputs += 1
-            self._log.error('current_input', f'current_input refused: {reason}; keeping the '
-                            'last good current')
-            return
-        self.current_input = (float(v_north), float(v_east), self.get_clock().now())
-        if self._stale_reported:
-            self._stale_reported = False
-            self.get_logger().info('current_input: using the current given on the topic')
+        take_current_input(self, msg)
 
     def current_for_law(self):
         """
@@ -260,6 +259,7 @@ class ControllerNode(Node):
                             f'({len(self.plan)} point(s))')
             return False
         self.plan = points
+        self.plan_z = path_to_points3(msg)[:, 2]
         self.plan_stamp_ns = time_to_ns(msg.header.stamp)
         self._plan_changed = True
         self._answer_pending()
@@ -273,7 +273,10 @@ class ControllerNode(Node):
             self.reject(msg, Rejection('frame_id', msg.header.frame_id, refusal))
             return
         msg = converted
-        stamp_ns, rejection = check_odometry(self, self.gate, msg, self.settings.max_stamp_jump)
+        stamp_ns, rejection = check_odometry(self, self.gate, msg, self.settings.max_stamp_jump,
+                                             self.sixdof is not None)
+        if rejection is None and self.sixdof is not None:
+            rejection = attitude_rejection(msg)
         tick_mode = self.settings.control_trigger in CLOCKED_TRIGGERS
         if tick_mode:
             self.last_received_odom_ns = stamp_ns if self.last_received_odom_ns is None \
@@ -339,8 +342,10 @@ class ControllerNode(Node):
         """
         self._count_rejection(rejection)
         tau_u, tau_r = self.last_tau if self.enabled and not self.timed_out else (0.0, 0.0)
-        self._publish_wrench(wrench_command(tau_u, tau_r, msg.header.stamp,
-                                            self.boundary.frames.ned_body))
+        msg_out = wrench_command(tau_u, tau_r, msg.header.stamp, self.boundary.frames.ned_body)
+        if self.sixdof is not None and self.enabled and not self.timed_out:
+            msg_out.wrench.torque.y = self.sixdof.tau_q   # the pitch moment held too
+        self._publish_wrench(msg_out)
         self._diagnostics_due(msg.header.stamp)
 
     def _count_rejection(self, rejection) -> None:
@@ -391,25 +396,26 @@ class ControllerNode(Node):
         In tick mode the state is the latest accepted odometry (a zero wrench while there is
         none) and the command carries ``stamp``.
         """
-        settings = self.settings
         level, message = diagnostics.OK, None
         if msg is not None:
             stamp = msg.header.stamp
-            state, state_ns = odometry_to_state(msg), time_to_ns(msg.header.stamp)
+            state = odometry_to_state(msg) if self.sixdof is None else odometry_to_sixdof(msg)
+            state_ns = time_to_ns(msg.header.stamp)
         else:
             state, state_ns = self.measured_state, self.last_accepted_odom_ns
         current = None
         if state is not None:
             # The observer takes each accepted measurement once (at its stamp), with the
             # command applied since the previous one (the last one published).
-            self.tracker.update(state, state_ns * 1e-9, self.last_tau)
+            self.tracker.update(state if self.sixdof is None else horizontal_state(state),
+                                state_ns * 1e-9, self.last_tau)
             current = self.current_for_law()
         state = self.estimate(state if msg is not None else None, time_to_ns(stamp))
         self.current_used = current
+        command = None
         if self.enabled and state is not None and not self.timed_out:
-            command = command_for_plan(state, self.plan, settings.final_radius,
-                                       settings.config, settings.limits, current,
-                                       self.baseline, state_ns * 1e-9)
+            command = self.command(state, state_ns, current)
+        if command is not None:
             out, tau_u, tau_r = command.output, command.tau_u, command.tau_r
             self.clipped_surge += command.clipped_u
             self.clipped_yaw += command.clipped_r
@@ -429,8 +435,13 @@ class ControllerNode(Node):
                                   f'clipped to ({tau_u!r}, {tau_r!r})')
         else:
             out, tau_u, tau_r = None, 0.0, 0.0
-        self._publish_wrench(wrench_command(tau_u, tau_r, stamp, self.boundary.frames.ned_body,
-                                            out=self._wrench))
+            if self.sixdof is not None:
+                self.sixdof.hold()
+        wrench = wrench_command(tau_u, tau_r, stamp, self.boundary.frames.ned_body,
+                                out=self._wrench)
+        if self.sixdof is not None:
+            wrench.wrench.torque.y = self.sixdof.tau_q
+        self._publish_wrench(wrench)
         if self._plan_changed:
             self._plan_changed = False
             event = TimeReference(time_ref=ns_to_time(self.plan_stamp_ns), source='plan')
@@ -441,6 +452,15 @@ class ControllerNode(Node):
         self.last_tau = (tau_u, tau_r)
         self._record_age(stamp)
         self._diagnostics_due(stamp, level, message)
+
+    def command(self, state: np.ndarray, state_ns: int, current):
+        """Return the Command of the laws for ``state`` (6-DOF: tau_q in ``sixdof``)."""
+        settings = self.settings
+        if self.sixdof is not None:
+            return self.sixdof.command(state_ns * 1e-9, state, self.plan, self.plan_z, current,
+                                       self.current_source == 'input', self.baseline)
+        return command_for_plan(state, self.plan, settings.final_radius, settings.config,
+                                settings.limits, current, self.baseline, state_ns * 1e-9)
 
     def deadline(self) -> float:
         """Return the deadline of a command [s] (``command_deadline`` or one trigger period)."""

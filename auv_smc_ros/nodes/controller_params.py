@@ -19,6 +19,7 @@ from auv_smc_ros.core.scenario.controller import (controller_from_parameters,
 from auv_smc_ros.nodes.actuator_io import actuator_specs, actuators_from_parameters
 from auv_smc_ros.nodes.boundary import frame_specs, frames_from_values
 from auv_smc_ros.nodes.params import ParamSpec
+from auv_smc_ros.nodes.sixdof_params import depth_settings, sixdof_specs
 
 #: Values of ``control_trigger``.
 TRIGGER_ODOM = 'odom'
@@ -159,7 +160,7 @@ def controller_specs(defaults: ControllerConfig = ControllerConfig()) -> List[Pa
     ] + frame_specs('earth frame of odom, plan and current_input (others are refused)',
                     'expected child_frame_id of odom; frame of wrench_cmd')
     # The vehicle's actuators (config/remus100_actuators.yaml): its default limits.
-    return specs + actuator_specs()
+    return specs + actuator_specs() + sixdof_specs()
 
 
 class ControllerSettings:
@@ -199,6 +200,15 @@ class ControllerSettings:
         self.control_rate = _positive(values, 'control_rate')
         self.current_input_timeout = _positive(values, 'current_input_timeout')
         self.frame_id = self.frames.world
+        # plant 6dof: the diving law's gains, the glide, the station keeping, the nominal model.
+        self.depth = depth_settings(values)
+        if self.depth is not None and self.control_trigger != TRIGGER_ODOM:
+            raise ValueError(f'plant 6dof: control_trigger must be "{TRIGGER_ODOM}" (the '
+                             f'navigation model is not simulated on it yet), got '
+                             f'{self.control_trigger!r}')
+        if self.depth is not None and self.config.estimator.enabled:
+            raise ValueError('plant 6dof: estimator.enabled must be false (the estimator is '
+                             'the 3-DOF model)')
 
 
 def _positive(values: Dict[str, Any], name: str) -> float:

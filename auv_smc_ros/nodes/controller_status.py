@@ -65,6 +65,8 @@ def controller_status(node, level=diagnostics.OK,
         values.update(e=float(out.e), beta=float(out.beta), S1=float(out.s1),
                       S2=float(out.s2), tau_u=float(node.last_tau[0]),
                       tau_r=float(node.last_tau[1]))
+    if node.sixdof is not None:
+        values.update(node.sixdof.values())
     boundary_level, boundary_message, boundary_values = node.boundary.diagnostic()
     values.update(boundary_values)
     if boundary_level > level:

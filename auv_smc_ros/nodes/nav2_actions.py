@@ -120,6 +120,7 @@ class Nav2Actions:
         self.types = types
         self.active: Optional[_ActiveGoal] = None
         self.last_rejection = ''   #: the reason the last goal was rejected
+        self.pose_depths: list = []   #: the last goal's poses' z in NED [m] (plant 6dof)
         self._starting = False
         self.servers = {
             action: ActionServer(
@@ -158,6 +159,8 @@ class Nav2Actions:
             converted.append(pose)
         points = np.array([[p.pose.position.x, p.pose.position.y] for p in converted],
                           dtype=float).reshape(-1, 2)
+        # The poses' z in NED: their depths (plant 6dof).
+        self.pose_depths = [float(p.pose.position.z) for p in converted]
         return plan_goal(points, settings.acceptance_radius, settings.final_radius,
                          goal_index=goal_index, number_of_loops=loops, rule=settings.rule,
                          ball_window=settings.ball_window, ball_margin=settings.ball_margin,
@@ -186,7 +189,9 @@ class Nav2Actions:
         done = Future()
         self._starting = True
         try:
-            started = self.node.start_mission(plan.mission.waypoints, f'{action} action')
+            started = self.node.start_mission(plan.mission.waypoints, f'{action} action',
+                                              depths=[self.pose_depths[i]
+                                                      for i in plan.pose_index])
         finally:
             self._starting = False
         mission = self.node.mission

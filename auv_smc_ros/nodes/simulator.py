@@ -38,6 +38,16 @@ step, and ``control_tick`` (sensor_msgs/TimeReference) the control instant t_k a
 odometry it must have seen. The command for t_k is stamped t_k. Inactive (the default), ``odom``
 is the true state, and no truth or tick is published.
 
+The 6-DOF plant (``plant: 6dof``, ``depth``: :mod:`~auv_smc_ros.nodes.sixdof_params`): the REMUS
+100 of :mod:`~auv_smc_ros.core.model.sixdof` (its vehicle drawn within ``uncertainty`` from
+``seed``) starts at ``depth.initial_depth``, level; ``odom`` carries z, roll, pitch and all six
+velocities (:mod:`~auv_smc_ros.nodes.sixdof_conversions`); ideal actuators take tau_u, tau_q,
+tau_r from ``wrench_cmd``'s force.x, torque.y, torque.z, ``actuators: remus`` the propeller,
+rudder and stern-plane set-points on ``actuator_cmd`` (joints ``propeller_joint``,
+``rudder_joint``, ``stern_joint``). A step beyond :func:`~auv_smc_ros.core.bounds.
+check_sixdof_state` is refused as on the 3-DOF plant. Not with the navigation model, the
+paper's disturbance cases or its current model.
+
 Faults (README, "Faults and bad input"): a non-finite ``wrench_cmd`` is refused (the previous
 command held); a finite one beyond the vehicle's default bound
 (:func:`~auv_smc_ros.core.bounds.command_bound` of the true vehicle) is clipped to it, as an
@@ -57,6 +67,8 @@ from auv_smc_ros.core.estimation.navigation import NavigationModel
 from auv_smc_ros.core.model.actuators import ActuatorKind
 from auv_smc_ros.core.model.currents import check_earth_vector, earth_components, polar
 from auv_smc_ros.core.simulation.simulate import checked_actuated_step, checked_plant_step
+from auv_smc_ros.core.simulation.sixdof_step import (checked_sixdof_actuated_step,
+                                                     checked_sixdof_step)
 from auv_smc_ros.nodes import diagnostics, qos
 from auv_smc_ros.nodes.actuator_io import actuator_message, actuator_values
 from auv_smc_ros.nodes.boundary import Boundary
@@ -67,6 +79,8 @@ from auv_smc_ros.nodes.deadlines import CommandIntake
 from auv_smc_ros.nodes.params import ParameterSet
 from auv_smc_ros.nodes.simulator_params import (LOCKSTEP, REALTIME, simulator_specs,
                                                 SimulatorSettings)
+from auv_smc_ros.nodes.simulator_status import simulator_status
+from auv_smc_ros.nodes.sixdof_conversions import sixdof_to_odometry, wrench_to_sixdof_tau
 from auv_smc_ros.nodes.tf import TfPublisher
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped, WrenchStamped
@@ -85,10 +99,11 @@ class SimulatorNode(Node):
     The simulated vehicle (``ros2 run auv_smc_ros simulator``).
 
     Besides its topics, services and parameters, an in-process driver (the harness) may read
-    ``state`` (``[x, y, psi, u, v, r]``), ``t`` [s], ``stamp_ns``, ``step_index``, ``running``,
-    ``finished``, ``latencies_s`` and ``missed_periods``, and steer the stepping with
-    :meth:`start`, :meth:`stop` and :meth:`set_step_callback` (the lockstep hook: called after
-    every step, on the executor's thread, before the next odometry is answered).
+    ``state`` (``[x, y, psi, u, v, r]``; the 12-state on the 6-DOF plant), ``t`` [s],
+    ``stamp_ns``, ``step_index``, ``running``, ``finished``, ``latencies_s`` and
+    ``missed_periods``, and steer the stepping with :meth:`start`, :meth:`stop` and
+    :meth:`set_step_callback` (the lockstep hook: called after every step, on the executor's
+    thread, before the next odometry is answered).
     """
 
     def __init__(self, **kwargs) -> None:
@@ -102,11 +117,13 @@ class SimulatorNode(Node):
         # step_period at run time goes on from the current time (see on_parameters).
         self._base_index, self._base_ns, self._base_t = 0, 0, 0.0
         self._period_ns, self._period_s = settings.step_ns, settings.step_period
-        self.tau = np.zeros(2)
+        # plant 6dof: the 12-state, tau (tau_u, tau_q, tau_r), and the stern planes' angle too.
+        self.sixdof = settings.sixdof
+        self.tau = np.zeros(2 if self.sixdof is None else 3)
         # actuators: remus: the actual propeller speed [rpm] and rudder angle [rad], and the
         # set-points held over the step.
-        self.actuator_state = np.zeros(2)
-        self.setpoint = np.zeros(2)
+        self.actuator_state = np.zeros(len(settings.joint_names))
+        self.setpoint = np.zeros(len(settings.joint_names))
         self.refused_actuator_commands = 0
         self.clipped_wrenches = 0
         self.refused_wrenches = 0
@@ -273,8 +290,8 @@ class SimulatorNode(Node):
         self.intake.published(self.stamp_ns, self._published_wall)
         if self.remus:
             self.actuator_state_pub.publish(actuator_message(
-                self.actuator_state[0], self.actuator_state[1], stamp, settings.joint_names,
-                settings.child_frame_id, out=self._actuator_msg))
+                *self.actuator_state[:2], stamp, settings.joint_names, settings.child_frame_id,
+                out=self._actuator_msg, stern=self.actuator_state[-1]))
         if self.navigation is None:
             self.odom_pub.publish(self._odometry(self.state, self.stamp_ns, self._odom_msg))
         else:
@@ -303,10 +320,10 @@ class SimulatorNode(Node):
     def _odometry(self, state, stamp_ns: int, out: Odometry) -> Odometry:
         """Return the Odometry of a NED/FRD ``state`` in the node's convention and frames."""
         settings = self.settings
+        build = state_to_odometry if self.sixdof is None else sixdof_to_odometry
         if not settings.frames.enu:
-            return state_to_odometry(state, stamp_ns, settings.frame_id, settings.child_frame_id,
-                                     out=out)
-        return self.boundary.odometry_out(state_to_odometry(state, stamp_ns, out=out))
+            return build(state, stamp_ns, settings.frame_id, settings.child_frame_id, out=out)
+        return self.boundary.odometry_out(build(state, stamp_ns, out=out))
 
     def _measure(self) -> None:
         """Take this step's odometry sample and collect the deliveries due (once per step)."""
@@ -371,23 +388,26 @@ class SimulatorNode(Node):
     def advance(self) -> None:
         """Integrate over one step with the held command; stop at ``duration``."""
         settings = self.settings
+        six = self.sixdof is not None
         if self.remus:
             xa = np.concatenate((self.state, self.actuator_state))
-            xa, fault = checked_actuated_step(self.t, xa, self.setpoint, settings.step_period,
-                                              settings.substeps, settings.actuated_plant)
-            self.state, self.actuator_state = xa[:6].copy(), xa[6:].copy()
+            step = checked_sixdof_actuated_step if six else checked_actuated_step
+            xa, fault = step(self.t, xa, self.setpoint, settings.step_period, settings.substeps,
+                             self.sixdof if six else settings.actuated_plant)
+            size = self.state.size
+            self.state, self.actuator_state = xa[:size].copy(), xa[size:].copy()
             command = self.setpoint
         else:
-            self.state, fault = checked_plant_step(self.t, self.state, self.tau,
-                                                   settings.step_period, settings.substeps,
-                                                   settings.plant)
+            step = checked_sixdof_step if six else checked_plant_step
+            self.state, fault = step(self.t, self.state, self.tau, settings.step_period,
+                                     settings.substeps, self.sixdof if six else settings.plant)
             command = self.tau
         if fault is not None:
             self.plant_faults += 1
             self._log.error('plant', f'step at t = {self.t:.6f} s refused: {fault} (command '
                             f'{command.tolist()}); the last good state kept, command zeroed')
-            self.tau = np.zeros(2)
-            self.setpoint = np.zeros(2)
+            self.tau = np.zeros_like(self.tau)
+            self.setpoint = np.zeros_like(self.setpoint)
         self.step_index += 1
         if settings.duration and self.t >= settings.duration - 1e-12:
             self.finished = True
@@ -404,30 +424,8 @@ class SimulatorNode(Node):
             self._timer.cancel()
 
     def publish_diagnostics(self) -> None:
-        """
-        Report the stepping: missed and skipped control periods, real-time ratio, faults.
-
-        WARN when periods were missed (no command in time) or skipped (the process could not
-        keep real time) since the last report, or a step was refused; OK otherwise.
-        """
-        counts = (self.missed_periods, self.skipped_periods, self.plant_faults,
-                  self.intake.command_timeouts)
-        new = [now - before for now, before in zip(counts, self._reported)]
-        self._reported = counts
-        level, message = diagnostics.OK, f'{self.settings.mode}: stepping'
-        if any(new):
-            level = diagnostics.ERROR if new[2] or new[3] else diagnostics.WARN
-            message = (f'{new[0]} control period(s) missed (no command in time), {new[1]} '
-                       f'skipped (real time not kept), {new[2]} step(s) refused, {new[3]} '
-                       f'command timeout(s) since the last report')
-        values = {'mode': self.settings.mode, 'steps': self.step_index, 't': float(self.t),
-                  'missed_periods': self.missed_periods,
-                  'skipped_periods': self.skipped_periods,
-                  'dropped_time': float(self.dropped_time),
-                  'real_time_ratio': float(self.real_time_ratio),
-                  'stale_commands': self.stale_commands, **self.intake.values(),
-                  'clipped_wrenches': self.clipped_wrenches,
-                  'refused_wrenches': self.refused_wrenches, 'plant_faults': self.plant_faults}
+        """Report the stepping (:func:`~auv_smc_ros.nodes.simulator_status.simulator_status`)."""
+        level, message, values = simulator_status(self)
         self.diag_pub.publish(diagnostics.status_array(
             ns_to_time(self.stamp_ns), self.get_fully_qualified_name(), level, message, values))
 
@@ -444,16 +442,16 @@ class SimulatorNode(Node):
         if not self._timely(stamp_ns):
             self.stale_commands += 1
             return
-        tau = wrench_to_tau(msg)
+        tau = wrench_to_tau(msg) if self.sixdof is None else wrench_to_sixdof_tau(msg)
         if not np.all(np.isfinite(tau)):
             self._log.error('wrench', f'wrench_cmd with non-finite values {tau.tolist()} '
                             'refused; holding the previous command')
             self.stale_commands += 1
             self.refused_wrenches += 1
             return
-        bound = self.settings.wrench_bound
-        if abs(tau[0]) > bound[0] or abs(tau[1]) > bound[1]:
-            clipped = np.clip(tau, (-bound[0], -bound[1]), bound)
+        bound = np.array(self.settings.wrench_bound)
+        if np.any(np.abs(tau) > bound):
+            clipped = np.clip(tau, -bound, bound)
             self.clipped_wrenches += 1
             self._log.error('bound', f'wrench_cmd {tau.tolist()} beyond the bound of the vehicle '
                             f'(+-{bound[0]:.0f} N, +-{bound[1]:.0f} N m): clipped to '
@@ -559,8 +557,8 @@ class SimulatorNode(Node):
             self._log.error('command_timeout', f'no new {self._command_topic} for '
                             f'{waited:.2f} s (command_timeout '
                             f'{self.settings.command_timeout} s): command zeroed')
-            self.tau = np.zeros(2)
-            self.setpoint = np.zeros(2)
+            self.tau = np.zeros_like(self.tau)
+            self.setpoint = np.zeros_like(self.setpoint)
             self._report.reset()   # report it at once
 
     def on_reset(self, request: Trigger.Request, response: Trigger.Response):
@@ -573,9 +571,9 @@ class SimulatorNode(Node):
         """
         settings = self.settings
         self.state = settings.initial_state.copy()
-        self.tau = np.zeros(2)
-        self.actuator_state = np.zeros(2)
-        self.setpoint = np.zeros(2)
+        self.tau = np.zeros_like(self.tau)
+        self.actuator_state = np.zeros_like(self.actuator_state)
+        self.setpoint = np.zeros_like(self.setpoint)
         self.finished = bool(settings.duration and self.t >= settings.duration - 1e-12)
         response.success = True
         response.message = f'reset to {self.state.tolist()} at t = {self.t:.3f} s'

@@ -18,12 +18,15 @@ from auv_smc_ros.core.model.actuators import ActuatedPlant, ActuatorKind
 from auv_smc_ros.core.model.currents import (current_from_parameters, CurrentModel,
                                              MAX_CURRENT_SPEED)
 from auv_smc_ros.core.model.disturbances import DisturbanceCase, make_disturbance
+from auv_smc_ros.core.model.sixdof import SixDofPlant
+from auv_smc_ros.core.model.sixdof_actuators import SixDofActuators
 from auv_smc_ros.core.model.vehicle import PlantParams, VehicleParams
 from auv_smc_ros.core.simulation.simulate import substeps
 from auv_smc_ros.nodes.actuator_io import (actuator_specs, actuators_from_parameters,
-                                           PROPELLER_JOINT, RUDDER_JOINT)
+                                           PROPELLER_JOINT, RUDDER_JOINT, STERN_JOINT)
 from auv_smc_ros.nodes.boundary import frame_specs, frames_from_values
 from auv_smc_ros.nodes.params import ParamSpec
+from auv_smc_ros.nodes.sixdof_params import depth_settings, sixdof_specs
 import numpy as np
 
 #: Values of ``mode``.
@@ -108,6 +111,33 @@ class SimulatorSettings:
             self.navigation.timing(self.step_period)
         except ConfigError as err:
             raise ValueError(str(err)) from None
+        self._sixdof(values, spec)
+
+    def _sixdof(self, values: Dict[str, Any], spec) -> None:
+        """Build the 6-DOF plant of ``plant: 6dof`` (``sixdof`` None with the 3-DOF plant)."""
+        self.depth = depth_settings(values)
+        self.sixdof: Any = None
+        if self.depth is None:
+            return
+        if self.navigation.active:
+            raise ValueError('plant 6dof: the navigation model is not simulated on it yet '
+                             '(navigation.* off)')
+        if self.disturbance is not DisturbanceCase.NONE:
+            raise ValueError(f'plant 6dof: the disturbance case {self.disturbance.value} is '
+                             'not modelled on it (disturbance: none)')
+        if spec is not None and spec.model is CurrentModel.PAPER:
+            raise ValueError('plant 6dof: its current is physical (current_model: physical)')
+        actuators = None
+        if self.actuators is ActuatorKind.REMUS:
+            actuators = SixDofActuators(self.actuator_model, self.depth.stern_planes)
+            self.joint_names += (str(values['stern_joint']),)
+        self.sixdof = SixDofPlant(self.depth.vehicle.perturbed(self.uncertainty, self.seed),
+                                  None if spec is None else spec.plant_current(), actuators)
+        x, y, psi, u, v, r = self.initial_state.tolist()
+        depth = self.depth.initial_depth or 0.0
+        self.initial_state = np.array([x, y, depth, 0.0, 0.0, psi, u, v, 0.0, 0.0, 0.0, r])
+        # tau_q is held to the yaw torque's bound (the REMUS's pitch and yaw inertias alike).
+        self.wrench_bound = (self.wrench_bound[0], self.wrench_bound[1], self.wrench_bound[1])
 
 
 def _seconds(values: Dict[str, Any], name: str) -> float:
@@ -124,8 +154,9 @@ def _actuator_specs() -> List[ParamSpec]:
                       'rudder angle through the actuators.* model)'),
             ParamSpec('propeller_joint', PROPELLER_JOINT, 'remus: joint name of the propeller '
                       'in actuator_cmd and actuator_states'),
-            ParamSpec('rudder_joint', RUDDER_JOINT, 'remus: joint name of the rudder')] \
-        + actuator_specs()
+            ParamSpec('rudder_joint', RUDDER_JOINT, 'remus: joint name of the rudder'),
+            ParamSpec('stern_joint', STERN_JOINT, 'remus on plant 6dof: joint name of the stern '
+                      'planes')] + actuator_specs()
 
 
 def simulator_specs() -> List[ParamSpec]:
@@ -164,7 +195,7 @@ def simulator_specs() -> List[ParamSpec]:
         ParamSpec('publish_current', False, 'publish the true current on true_current '
                   '(geometry_msgs/TwistStamped, earth frame) with every odometry'),
         ParamSpec('initial_state', [0.0] * 6, 'initial [x, y, psi, u, v, r] [m, m, rad, m/s, '
-                  'm/s, rad/s]'),
+                  'm/s, rad/s] (plant 6dof: at depth.initial_depth, level, w = p = q = 0)'),
         ParamSpec('step_period', 0.01, 'control/odometry period [s]', 1e-6, 10.0),
         ParamSpec('integration_step', 0.01, 'RK4 step, a divisor of step_period [s]', 1e-6, 10.0),
         ParamSpec('mode', LOCKSTEP, 'lockstep (wait for each command) or realtime (timer)'),
@@ -198,7 +229,7 @@ def simulator_specs() -> List[ParamSpec]:
               for name, default, bounds in _navigation_defaults()]
     specs += frame_specs('world frame of the odometry pose and of the current vectors',
                          'body frame of the odometry twist and of wrench_cmd')
-    return specs + _actuator_specs()
+    return specs + _actuator_specs() + sixdof_specs()
 
 
 _NAVIGATION_DESCRIPTIONS = {

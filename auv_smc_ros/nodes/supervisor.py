@@ -11,6 +11,12 @@ plan (the controller then holds a zero wrench). The remaining way-points, curren
 is the aim point beyond it that the controller steers for (the way-point is in
 ``/diagnostics``: ``current_x``, ``current_y``).
 
+The 6-DOF plant (``plant: 6dof``, ``depth``): a goal's poses carry the way-points' depths (z; the
+``waypoint_depths`` parameter for the ``waypoints`` parameter), checked against the vehicle's
+depth envelope (:mod:`~auv_smc_ros.nodes.supervisor_depth`: above the surface or below the
+maximum depth refused in one line naming the way-point; too shallow, or too steep a leg for
+the pitch limit, through ``infeasible``); the plan's poses carry them as z.
+
 Goals in another frame than ``frame_id`` are transformed into it with TF (a ``map -> odom``
 from the ``map_to_odom`` parameter when no other node gives ``odom`` a parent;
 :mod:`~auv_smc_ros.nodes.goal_frames`).
@@ -32,6 +38,7 @@ The parameters and their validation are in :mod:`auv_smc_ros.nodes.supervisor_pa
 
 from typing import Optional
 
+from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.guidance.feasibility import (apply_policy, check_mission,
                                                    InfeasibleMissionError)
 from auv_smc_ros.core.guidance.points import collapse_duplicates
@@ -50,6 +57,8 @@ from auv_smc_ros.nodes.conversions import (ns_to_time, odometry_to_state,
 from auv_smc_ros.nodes.goal_frames import GoalFrames
 from auv_smc_ros.nodes.nav2_actions import attach_nav2_actions
 from auv_smc_ros.nodes.params import ParameterSet
+from auv_smc_ros.nodes.sixdof_conversions import path_to_points3, points3_to_path
+from auv_smc_ros.nodes.supervisor_depth import goal_depths, plan_depths
 from auv_smc_ros.nodes.supervisor_params import SPECS, SupervisorSettings
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
@@ -74,6 +83,8 @@ class SupervisorNode(Node):
         self.refused_goals = 0
         self.infeasible_goals = 0
         self.last_pose: Optional[tuple] = None
+        self.last_depth: Optional[float] = None   # plant 6dof: of the last odometry [m]
+        self.depths: tuple = ()                   # plant 6dof: the mission's way-point depths
         self.resumed_from: Optional[int] = None
         self._recovery_sub = None
         self._log = ThrottledLog(self.get_logger())
@@ -95,7 +106,8 @@ class SupervisorNode(Node):
         if self.settings.waypoints.size:
             # Publish nothing before the first odometry: a previous instance's plan on offer
             # may resume the mission (see the module docstring).
-            self.start_mission(self.settings.waypoints, 'waypoints parameter', publish=False)
+            self.start_mission(self.settings.waypoints, 'waypoints parameter', publish=False,
+                               depths=self.settings.waypoint_depths)
             self._recovery_sub = self.boundary.subscription(Path, 'plan', self.on_recovery_plan,
                                                             qos.LATCHED)
         elif not self.settings.publish_every_update:
@@ -136,12 +148,14 @@ class SupervisorNode(Node):
         return self.params.config
 
     # Goals ---------------------------------------------------------------------------------
-    def start_mission(self, points: np.ndarray, source: str, publish: bool = True) -> bool:
+    def start_mission(self, points: np.ndarray, source: str, publish: bool = True,
+                      depths=None) -> bool:
         """
         Replace the mission in progress by ``points``; False (and a log) if refused.
 
         Consecutive duplicate way-points are collapsed (with a warning) before the mission is
-        built; a refused goal keeps the mission in progress.
+        built; a refused goal keeps the mission in progress. ``depths``: the way-points' depths
+        (plant 6dof: :func:`~auv_smc_ros.nodes.supervisor_depth.goal_depths`).
         """
         settings = self.settings
         try:
@@ -163,17 +177,19 @@ class SupervisorNode(Node):
                 f'{len(collapsed) + len(dropped)})')
         try:
             mission = self.check_feasibility(mission, source)
-        except InfeasibleMissionError as err:
+            depths = self._goal_depths(points, dropped, depths, mission, source)
+        except (InfeasibleMissionError, ConfigError) as err:
             self.refused_goals += 1
             kept = 'no mission' if self.supervisor is None else \
                 f'keeping the mission in progress (way-point {self.supervisor.sigma + 1} of ' \
                 f'{self.supervisor.mission.n})'
             self.get_logger().error(f'{err}; {kept}')
-            for line in err.details:
+            for line in getattr(err, 'details', ()):
                 self.get_logger().error(f'  {line}')
             return False
         self._end_recovery()
         self.supervisor = WaypointSupervisor(mission)
+        self.depths = depths
         self.get_logger().info(f'new mission from {source}: {mission.n} way-point(s)')
         if self.nav2 is not None:
             self.nav2.mission_changed(f'a new mission from {source}')
@@ -202,6 +218,17 @@ class SupervisorNode(Node):
         for line in lines:
             self.get_logger().warning(line)
         return mission
+
+    def _goal_depths(self, points, dropped, depths, mission: Mission, source: str) -> tuple:
+        """Return the depths of a goal's way-points (plant 6dof; () on the 3-DOF plant)."""
+        if self.settings.depth is None:
+            return ()
+        start = None if self.last_pose is None or self.last_depth is None else \
+            (self.last_pose[0], self.last_pose[1], self.last_depth)
+        kept, lines = goal_depths(self.settings, points, dropped, depths, mission, source, start)
+        for line in lines:
+            self.get_logger().warning(line)
+        return kept
 
     def on_recovery_plan(self, msg: Path) -> None:
         """Resume the parameter mission at the way-point a plan on offer names (restart)."""
@@ -237,7 +264,8 @@ class SupervisorNode(Node):
             self.refused_goals += 1
             self.get_logger().error(f'waypoints refused: {refusal}; mission kept')
             return
-        self.start_mission(path_to_points(msg), 'waypoints topic')
+        self.start_mission(path_to_points(msg), 'waypoints topic',
+                           depths=path_to_points3(msg)[:, 2])
 
     def on_goal_pose(self, msg: PoseStamped) -> None:
         """Start a single-point (DP) mission."""
@@ -247,13 +275,14 @@ class SupervisorNode(Node):
             self.get_logger().error(f'goal_pose refused: {refusal}; mission kept')
             return
         point = np.array([[msg.pose.position.x, msg.pose.position.y]])
-        self.start_mission(point, 'goal_pose topic')
+        self.start_mission(point, 'goal_pose topic', depths=[msg.pose.position.z])
 
     def on_parameters(self, settings: SupervisorSettings, changed: set) -> None:
         """Start the mission of a newly set ``waypoints`` parameter (validated already)."""
-        if 'waypoints' in changed:
+        if 'waypoints' in changed or 'waypoint_depths' in changed:
             if settings.waypoints.size:
-                self.start_mission(settings.waypoints, 'waypoints parameter')
+                self.start_mission(settings.waypoints, 'waypoints parameter',
+                                   depths=settings.waypoint_depths)
             else:
                 self.get_logger().info('waypoints parameter cleared; the mission in progress '
                                        'is kept (use ~/cancel to stop)')
@@ -265,7 +294,8 @@ class SupervisorNode(Node):
             response.success = False
             response.message = 'the waypoints parameter is empty: nothing to start'
             return response
-        response.success = self.start_mission(points, '~/start')
+        response.success = self.start_mission(points, '~/start',
+                                              depths=self.settings.waypoint_depths)
         response.message = f'started {len(points)} way-point(s)' if response.success \
             else 'refused, see the log'
         return response
@@ -319,6 +349,7 @@ class SupervisorNode(Node):
         report = remark = False
         state = odometry_to_state(msg)
         self.last_pose = (float(state[0]), float(state[1]), float(state[2]))
+        self.last_depth = float(msg.pose.pose.position.z)
         if self.supervisor is not None:
             sup = self.supervisor
             known, failed, aim = len(sup.events), sup.failed, sup.aim
@@ -378,12 +409,15 @@ class SupervisorNode(Node):
         """Publish the remaining way-points, current first (empty: no mission)."""
         stamp_ns = self.last_stamp_ns if stamp_ns is None else stamp_ns
         points = np.empty((0, 2)) if self.supervisor is None else self.supervisor.plan
+        if self.settings.depth is not None:   # plant 6dof: each pose's z its depth
+            points = np.column_stack((points, plan_depths(self.depths, len(points))))
         key = (points.tobytes(), self.settings.frame_id)
         if key != self._plan_key:
             # The poses (and their headers) change only with the plan; in lockstep the same plan
             # goes out on every odometry, serialised once, with just the Path's stamp replaced.
             frames = self.settings.frames
-            path = points_to_path(points, stamp_ns, frames.ned_world)
+            path = points_to_path(points, stamp_ns, frames.ned_world) if points.shape[1] == 2 \
+                else points3_to_path(points, stamp_ns, frames.ned_world)
             self._plan_data = serialize_message(self.boundary.path_out(path))
             self._plan_key = key
         self.plan_pub.publish(with_header_stamp(self._plan_data, stamp_ns))

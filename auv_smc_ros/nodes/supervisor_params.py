@@ -18,6 +18,7 @@ from auv_smc_ros.core.model.currents import declared_current
 from auv_smc_ros.nodes.boundary import frame_specs, frames_from_values
 from auv_smc_ros.nodes.goal_frames import check_map_to_odom
 from auv_smc_ros.nodes.params import ParamSpec
+from auv_smc_ros.nodes.sixdof_params import depth_settings, sixdof_specs
 import numpy as np
 
 
@@ -82,6 +83,14 @@ class SupervisorSettings:
             float(values['envelope.advance']), float(values['envelope.transfer']),
             float(values['envelope.final_advance']), float(values['envelope.final_transfer']))
         self.declared_current = declared_current(values['declared_current'])
+        # plant 6dof: the way-points' depths, the depth envelope, the glide, the station.
+        self.depth = depth_settings(values)
+        self.waypoint_depths = np.array([float(v) for v in values['waypoint_depths']])
+        if self.waypoint_depths.size and self.waypoint_depths.size != len(self.waypoints):
+            raise ValueError(f'waypoint_depths must hold one depth per way-point '
+                             f'({len(self.waypoints)}), got {self.waypoint_depths.size} values')
+        if self.depth is not None and self.waypoints.size and not self.waypoint_depths.size:
+            self.waypoint_depths = np.full(len(self.waypoints), self.depth.planar_depth)
 
 
 SPECS = [
@@ -153,5 +162,8 @@ SPECS = [
               'gives odom a parent within 1 s of start-up', read_only=True),
     ParamSpec('publish_map_to_odom', True, 'use and publish map_to_odom; false: map -> odom '
               'only from TF (a localisation node)', read_only=True),
+    ParamSpec('waypoint_depths', [], 'plant 6dof: the depth of each way-point of waypoints '
+              '[m, positive down, in either frame convention]; []: depth.planar_depth for '
+              'all'),
 ] + frame_specs('world frame of odom, plan and markers; goals in other frames are transformed '
-                'into it (TF)', 'expected child_frame_id of odom')
+                'into it (TF)', 'expected child_frame_id of odom') + sixdof_specs()

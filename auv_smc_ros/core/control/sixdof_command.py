@@ -225,4 +225,29 @@ class LegTracker:
         return True
 
 
-__all__ = ['LegTracker', 'SixDofCommand', 'SixDofLaws', 'velocity_ne']
+def replay_references(laws: SixDofLaws, t: Sequence[float], states: np.ndarray,
+                      plans: Sequence[np.ndarray], baseline=None) -> np.ndarray:
+    """
+    Return the depth references of a recorded run: the laws replayed on its states and plans.
+
+    Row k: z_ref [m], the leg's end depth [m], theta_d [rad], the diving mode and the loiter
+    flag at ``t[k]`` for the state ``states[k]`` (12) and the plan in force ``plans[k]``
+    ((m, 3), depths as z), the leg found by :class:`LegTracker`; NaN before the first leg.
+    The references do not depend on the current, so they are the run's (to rounding).
+    """
+    legs = LegTracker()
+    out = np.full((len(t), 5), np.nan)
+    for k, (when, x, plan) in enumerate(zip(t, states, plans)):
+        if legs.update(plan, x[:3]):
+            laws.new_mission(float(x[2]))
+        if legs.leg is None:
+            continue
+        with np.errstate(all='ignore'):
+            step = laws.command(float(when), x, plan[:, :2], plan[:, 2], legs.leg, None, None,
+                                baseline)
+        out[k] = (step.reference.depth, step.reference.target, step.dive.pitch_reference,
+                  step.dive.mode, step.loitering)
+    return out
+
+
+__all__ = ['LegTracker', 'replay_references', 'SixDofCommand', 'SixDofLaws', 'velocity_ne']
