@@ -199,14 +199,12 @@ def test_simulate_plant_6dof_writes_the_depth_metrics_and_columns(tmp_path, caps
 
 
 @pytest.mark.parametrize('argv, expected', [
-    (['mission', '--scenario', 'ros_dp', '--plant', '6dof', '--duration', '1'],
-     'mission: error: scenario ros_dp: plant 6dof is flown offline only for now (simulate); '
-     'mission (the nodes) flies the 3-DOF plant'),
-    (['mission', '--scenario', 'ros_3d', '--duration', '1'],
-     'mission: error: scenario ros_3d: plant 6dof is flown offline only'),
+    # The nodes fly the 6-DOF plant (issue 21; test_ros_sixdof.py), not its navigation model.
+    (['mission', '--scenario', 'ros_3d', '--navigation', 'low', '--duration', '1'],
+     'mission: error: invalid option: plant 6dof: the navigation model'),
     (['campaign', '--scenario', 'ros_3d', '--runs', '1', '--quiet'],
-     'campaign: error: scenario ros_3d: plant 6dof is flown offline only for now (simulate); '
-     'a campaign (the batch) flies the 3-DOF plant'),
+     'campaign: error: scenario ros_3d: plant 6dof is flown by simulate and mission only for '
+     'now; a campaign (the batch) flies the 3-DOF plant'),
     (['simulate', '--scenario', 'ros_3d', '--plant', '3dof'],
      'simulate: error: invalid option: mission.waypoints give depths ([x, y, z]): they need '
      'plant: 6dof'),

@@ -33,7 +33,7 @@ Two sources give the same arrays:
   wrench, as in a trajectory CSV of ``actuators: remus``.
 
 Times are seconds from the first sample. Every problem with the file is a
-:class:`RunDataError` with a one-line message naming it.
+:class:`RunDataError` with a one-line message naming it. A 6-DOF bag: :mod:`.depth_bag`.
 """
 
 from dataclasses import dataclass
@@ -42,6 +42,7 @@ import os
 from pathlib import Path
 from typing import Dict, List, Optional, Tuple, Union
 
+from auv_smc_ros.analysis.depth_bag import bag_depth_columns
 from auv_smc_ros.bag.errors import BagError
 from auv_smc_ros.bag.player import open_bag
 from auv_smc_ros.bag.schema import normalize_type_name
@@ -50,9 +51,10 @@ from auv_smc_ros.core.errors import ConfigError, InputError, ScenarioNotFoundErr
 from auv_smc_ros.core.geometry import error_coordinates
 from auv_smc_ros.core.model.actuators import actuator_rates, actuator_wrench, RemusActuators
 from auv_smc_ros.core.model.integrate import rk4_step
+from auv_smc_ros.core.model.sixdof import PlantKind
 from auv_smc_ros.core.model.vehicle import STATE_SIZE
 from auv_smc_ros.core.resources import format_bytes, open_regular
-from auv_smc_ros.core.runlog import IDLE, PlanLog, sigma_of_plan
+from auv_smc_ros.core.runlog import IDLE, PlanLog, scenario_from_metadata, sigma_of_plan
 from auv_smc_ros.core.simulation.depth_trajectory import DEPTH_COLUMNS, STERN_COLUMNS
 from auv_smc_ros.core.simulation.simulate import ACTUATOR_COLUMNS, TRAJECTORY_COLUMNS
 from auv_smc_ros.nodes.actuator_io import actuator_values, PROPELLER_JOINT, RUDDER_JOINT
@@ -392,8 +394,9 @@ def _deserialize(data: bytes, type_name: str):
         return deserialize(data, type_name)   # its BagError names the type and the reason
 
 
-def _read_bag(path: Path, wanted: Optional[str]) -> Tuple[Dict[str, Dict[str, list]], list]:
-    """Return the messages of each namespace by topic name, and the /diagnostics arrays."""
+def _read_bag(path: Path,
+              wanted: Optional[str]) -> Tuple[Dict[str, Dict[str, list]], list, dict]:
+    """Return the messages of each namespace by topic name, the /diagnostics, the metadata."""
     found: Dict[str, Dict[str, list]] = {}
     reports = []
     try:
@@ -422,13 +425,13 @@ def _read_bag(path: Path, wanted: Optional[str]) -> Tuple[Dict[str, Dict[str, li
                 _deserialize(message.data, message.type_name))
     except BagError as err:
         raise RunDataError(str(err).splitlines()[0]) from None
-    return found, reports
+    return found, reports, source.metadata
 
 
 def _from_bag(path: Path, waypoints, namespace: Optional[str], radii: Dict[str, float],
               actuators: Optional[RemusActuators] = None) -> RunData:
     wanted = None if namespace is None else _normalize_namespace(namespace)
-    found, reports = _read_bag(path, wanted)
+    found, reports, metadata = _read_bag(path, wanted)
     spaces = sorted(s for s, topics in found.items() if topics['odom'])
     if not spaces:
         where = '' if wanted is None else f' under namespace {wanted}'
@@ -470,9 +473,22 @@ def _from_bag(path: Path, waypoints, namespace: Optional[str], radii: Dict[str, 
         if not topics['wrench_cmd']:
             tau = table[:, 4:6].copy()
     goals = tuple(((stamp - odom_ns[0]) * 1e-9, points) for stamp, points in plans.goals())
+    scenario, depth = _recorded_scenario(metadata, path), None
+    if scenario is not None and scenario.plant_kind is PlantKind.SIX_DOF:   # depth.png
+        depth = bag_depth_columns(scenario, t, samples, odom_ns, topics['wrench_cmd'],
+                                  topics['plan'], topics['actuator_cmd'])
     return RunData(t, state, tau, e, beta, sigma, waypoints, source=str(path),
                    frame_id=samples[0].header.frame_id or 'odom_ned', goals=goals,
-                   actuators=table, **radii)
+                   actuators=table, depth=None if depth is None else depth[0],
+                   stern=None if depth is None else depth[1], **radii)
+
+
+def _recorded_scenario(metadata, path: Path):
+    """Return the bag's recorded scenario (None: none, or one that no longer loads)."""
+    try:
+        return scenario_from_metadata(metadata, str(path))
+    except ConfigError:
+        return None
 
 
 def trial_segments(reports, namespace: str, odom_ns: np.ndarray) -> np.ndarray:

@@ -20,7 +20,7 @@ EPILOG = ('exit status: 0 the run reached its goal; 1 it did not (one line says 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of ``mission``."""
-    add_scenario_arguments(parser)
+    add_scenario_arguments(parser, sixdof=True)   # the nodes fly the 6-DOF plant too
     parser.add_argument('--bag', type=Path, metavar='FILE.mcap',
                         help='record the topics into an MCAP file (rosbag2 ros2 profile)')
     parser.add_argument('--overwrite', action='store_true', help='replace an existing bag')

@@ -50,8 +50,8 @@ def add_scenario_arguments(parser: argparse.ArgumentParser, sixdof: bool = False
                         help="3dof: the paper's horizontal plant; 6dof: the 6-DOF REMUS 100 "
                              'with depth and pitch control (config/remus100_6dof.yaml; [x, y] '
                              'way-points at depth.planar_depth, 5 m); default: as in the '
-                             'scenario' + ('' if sixdof else '; 6dof is flown offline only, by '
-                                           'simulate, for now'))
+                             'scenario' + ('' if sixdof else '; 6dof is flown by simulate and '
+                                           'mission only, for now'))
     parser.set_defaults(flies_sixdof=sixdof)
     parser.add_argument('--disturbance', choices=['none', 'case1', 'case2', 'case3'],
                         help='disturbance case of section 3.3, eqs. (37)-(39)')

@@ -11,9 +11,11 @@ import os
 from typing import Dict, List, Optional
 
 from auv_smc_ros.core.errors import ConfigError
+from auv_smc_ros.core.model.sixdof import horizontal_state, PlantKind
 from auv_smc_ros.core.resources import check_memory
 from auv_smc_ros.core.runlog import METADATA_NAME
 from auv_smc_ros.core.scenario import Scenario
+from auv_smc_ros.core.scenario.depth import mission_depths
 from auv_smc_ros.harness.build import (bag_metadata, bring_up, make_executor, node_classes,
                                        NodeWiring, tear_down)
 from auv_smc_ros.harness.launch_settings import settings_from_launch
@@ -116,10 +118,11 @@ class Harness:
                  launch: Optional[LaunchDescription] = None, frame_convention='ned',
                  epoch_ns: int = 0, managed: bool = False) -> None:
         # A launch file's nodes may set the frames and the mission: the harness follows them.
-        scenario, frame_convention = settings_from_launch(scenario.planar_only('the harness'),
-                                                          launch, checked_namespace(namespace),
+        scenario, frame_convention = settings_from_launch(scenario, launch,
+                                                          checked_namespace(namespace),
                                                           frame_convention)
         self.scenario = scenario
+        self.sixdof = scenario.plant_kind is PlantKind.SIX_DOF
         self.frames = frames_for(frame_convention)
         self.epoch_ns = int(epoch_ns)
         if self.epoch_ns < 0:
@@ -146,6 +149,8 @@ class Harness:
         self.navigation = scenario.navigation.active
         if record_topics is None and self.navigation:
             self.record_topics += NAVIGATION_TOPICS
+        if record_topics is None and self.sixdof and scenario.remus is not None:
+            self.record_topics += ('actuator_cmd',)   # the stern planes of depth.png
         self.controller_overrides = dict(controller_overrides or {})
         self.keep_samples = bool(keep_samples)
         self.launch = launch
@@ -411,12 +416,17 @@ class Harness:
     def _result(self, wall: float, steps: int) -> HarnessResult:
         if not self.keep_samples:
             return self._counts_result(wall, steps)
-        run = monitored_run(self.monitor, self.frames, self.navigation)
+        run = monitored_run(self.monitor, self.frames, self.navigation, self.sixdof)
         # The mission in force at the end (goals may have replaced the scenario's).
         mission = self.supervisor.mission or self.scenario.mission
+        sixdof = None
+        if self.sixdof:   # the mission's depths: the supervisor's (or the scenario's)
+            sixdof = (self.scenario, self.supervisor.depths if self.supervisor.mission
+                      else mission_depths(self.scenario))
         t, sigma, metrics = sample_metrics(run, mission, self.scenario.control_period,
                                            self.supervisor.goal_failed_ns,
-                                           self.supervisor.events, self._run_figures(wall, steps))
+                                           self.supervisor.events, self._run_figures(wall, steps),
+                                           sixdof)
         if self.allocator is not None:
             metrics.update(self.allocator_metrics())
         latencies = list(self.simulator.latencies_s)
@@ -434,11 +444,16 @@ class Harness:
         """Return the allocator's figures: how often it clipped, how much it delivered."""
         return allocator_metrics(self.allocator)
 
+    def _horizontal_state(self) -> np.ndarray:
+        """Return the simulator's state as ``[x, y, psi, u, v, r]`` (6-DOF: horizontal)."""
+        state = self.simulator.state
+        return horizontal_state(state) if self.sixdof else state
+
     def _counts_result(self, wall: float, steps: int) -> HarnessResult:
         """Return the result of a ``keep_samples=False`` run: counts and the final state."""
         mission = self.supervisor.mission or self.scenario.mission
         metrics = dict(self._run_figures(wall, steps), samples_kept=False,
-                       **final_metrics(self.simulator.state, self.simulator.t, mission),
+                       **final_metrics(self._horizontal_state(), self.simulator.t, mission),
                        missed_periods=int(self.simulator.missed_periods))
         empty = np.zeros((0,))
         return HarnessResult(

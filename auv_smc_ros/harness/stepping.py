@@ -11,6 +11,7 @@ set_step_callback`) stops the simulator when the mission is complete
 import time
 from typing import Callable
 
+from auv_smc_ros.core.model.sixdof import horizontal_state
 from auv_smc_ros.harness.options import HarnessError
 from auv_smc_ros.nodes.simulator import SimulatorNode
 from auv_smc_ros.nodes.supervisor import SupervisorNode
@@ -68,7 +69,7 @@ def mission_complete(sim: SimulatorNode, supervisor: SupervisorNode,
     if mission is None or not supervisor.at_final:
         return False
     final = mission.waypoints[-1]
-    x = sim.state
+    x = sim.state if sim.state.size == 6 else horizontal_state(sim.state)   # 6-DOF
     distance = float(np.hypot(x[0] - final[0], x[1] - final[1]))
     placed = distance <= mission.final_radius if inside else \
         abs(distance - mission.final_radius) <= 0.01

@@ -25,6 +25,13 @@ odometry that fails :func:`~auv_smc_ros.core.validation.validate_odometry` is co
 ignored. Frames as every node's (``frame_convention``, ``frame_id``, ``child_frame_id``,
 ``frame_prefix``): odometry and wrenches in other frames are refused (a refused wrench is
 answered like a non-finite one), ``actuator_cmd`` is stamped with the body frame.
+
+The 6-DOF plant (``plant: 6dof``, ``depth``: its stern planes): ``wrench_cmd``'s torque.y, the
+diving law's pitch moment tau_q, goes to the stern planes as well (a third set-point, joint
+``stern_joint``), by :func:`~auv_smc_ros.core.model.sixdof_allocation.allocate_sixdof` at the
+6-DOF odometry of the command's stamp, the offline loop's allocation; ``/diagnostics`` adds the
+delivered fraction of the pitch moment (the last command's and the RMS) and how often the
+stern planes were clipped.
 """
 
 import collections
@@ -34,16 +41,20 @@ from typing import Any, Dict, List, Optional, Tuple
 from auv_smc_ros.core.bounds import check_value
 from auv_smc_ros.core.model.actuators import allocate_for_state
 from auv_smc_ros.core.model.currents import declared_current
+from auv_smc_ros.core.model.sixdof_actuators import SixDofActuators
+from auv_smc_ros.core.model.sixdof_allocation import allocate_sixdof
 from auv_smc_ros.core.validation import OdometryGate
 from auv_smc_ros.nodes import diagnostics, qos
 from auv_smc_ros.nodes.actuator_io import (actuator_message, actuator_specs,
                                            actuators_from_parameters, PROPELLER_JOINT,
-                                           RUDDER_JOINT)
+                                           RUDDER_JOINT, STERN_JOINT)
 from auv_smc_ros.nodes.boundary import Boundary, frame_specs, frames_from_values
 from auv_smc_ros.nodes.common import check_odometry, run_node, ThrottledLog
 from auv_smc_ros.nodes.conversions import (ns_to_time, odometry_to_state, time_to_ns,
                                            wrench_to_tau)
 from auv_smc_ros.nodes.params import ParameterSet, ParamSpec
+from auv_smc_ros.nodes.sixdof_conversions import odometry_to_sixdof, wrench_to_sixdof_tau
+from auv_smc_ros.nodes.sixdof_params import depth_settings, sixdof_specs
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
@@ -61,6 +72,9 @@ WRENCH_BOUND = (1e6, 1e6)
 #: The fields of ``wrench_cmd`` that are allocated, their units and bounds.
 _WRENCH_FIELDS = (('wrench.force.x', 'N', WRENCH_BOUND[0]),
                   ('wrench.torque.z', 'N m', WRENCH_BOUND[1]))
+#: The 6-DOF plant's: tau_u, tau_q, tau_r.
+_SIXDOF_WRENCH_FIELDS = (_WRENCH_FIELDS[0], ('wrench.torque.y', 'N m', WRENCH_BOUND[1]),
+                         _WRENCH_FIELDS[1])
 
 
 class AllocatorSettings:
@@ -77,6 +91,14 @@ class AllocatorSettings:
             raise ValueError(f'propeller_joint and rudder_joint must be two different '
                              f'non-empty names, got {self.names!r}')
         self.frames = frames_from_values(values)
+        depth = depth_settings(values)
+        self.sixdof = None        # plant 6dof: the actuators' coefficients, stern planes too
+        if depth is not None:
+            self.sixdof = SixDofActuators(self.actuators, depth.stern_planes).coefficients
+            self.names += (str(values['stern_joint']),)
+            if not self.names[2] or self.names[2] in self.names[:2]:
+                raise ValueError(f'stern_joint must be a third non-empty name, got '
+                                 f'{self.names!r}')
 
 
 def _positive(values: Dict[str, Any], name: str) -> float:
@@ -102,8 +124,10 @@ def allocator_specs() -> List[ParamSpec]:
                   0.0, 3600.0),
         ParamSpec('max_stamp_jump', 5.0, 'odometry stamped more than this ahead of the last '
                   'accepted one is rejected [s]', 0.0, 1e9),
+        ParamSpec('stern_joint', STERN_JOINT, 'plant 6dof: joint name of the stern-plane '
+                  'set-point (position [rad])'),
     ] + frame_specs('expected earth frame of odom', 'expected child_frame_id of odom and frame '
-                    'of wrench_cmd and actuator_cmd')
+                    'of wrench_cmd and actuator_cmd') + sixdof_specs()
 
 
 class AllocatorNode(Node):
@@ -118,15 +142,18 @@ class AllocatorNode(Node):
         self.pending_since = None
         self.last_odom_time = None
         self.timed_out = False
-        self.last_setpoint = (0.0, 0.0)
+        self.zero = (0.0,) * len(self.settings.names)   # stopped, fins neutral
+        self.last_setpoint = self.zero
         self.commands = 0
         self.refused_commands = 0
         self.rejected_odometry = 0
         self.rpm_clipped = 0
         self.rudder_clipped = 0
+        self.stern_clipped = 0
         self.no_odometry_commands = 0
-        self.last_fraction = (1.0, 1.0)
-        self._sums = np.zeros(4)   # demanded tau_u^2, tau_r^2, delivered tau_u^2, tau_r^2
+        self.last_fraction = (1.0, 1.0, 1.0)    # surge, yaw, pitch
+        # Demanded tau_u^2, tau_r^2, delivered tau_u^2, tau_r^2; demanded, delivered tau_q^2.
+        self._sums = np.zeros(6)
         self._log = ThrottledLog(self.get_logger())
         self._next_diagnostics_ns = 0
         self._msg = JointState()
@@ -151,12 +178,14 @@ class AllocatorNode(Node):
             self.rejected_odometry += 1
             self._log.warning('odom:frame', f'odometry refused: {refusal}')
             return
-        stamp_ns, rejection = check_odometry(self, self.gate, msg, self.settings.max_stamp_jump)
+        six = self.settings.sixdof is not None
+        stamp_ns, rejection = check_odometry(self, self.gate, msg, self.settings.max_stamp_jump,
+                                             six)
         if rejection is not None:
             self.rejected_odometry += 1
             self._log.warning(f'odom:{rejection.field}', f'odometry rejected: {rejection}')
             return
-        self.odometry[stamp_ns] = odometry_to_state(msg)
+        self.odometry[stamp_ns] = odometry_to_sixdof(msg) if six else odometry_to_state(msg)
         while len(self.odometry) > ODOM_HISTORY:
             self.odometry.popitem(last=False)
         self.last_odom_time = self.get_clock().now()
@@ -195,17 +224,18 @@ class AllocatorNode(Node):
             self.refused_commands += 1
             self._log.error('frame', f'wrench_cmd refused: {refusal}; holding the previous '
                             'set-points')
-            self.publish(*self.last_setpoint, msg.header.stamp)
+            self.publish(self.last_setpoint, msg.header.stamp)
             self._report(stamp_ns, diagnostics.WARN, 'wrench in another frame refused')
             return
         msg = converted
-        tau = wrench_to_tau(msg)
-        problem = _wrench_problem(tau)
+        six = settings.sixdof is not None
+        tau = wrench_to_sixdof_tau(msg) if six else wrench_to_tau(msg)
+        problem = _wrench_problem(tau, _SIXDOF_WRENCH_FIELDS if six else _WRENCH_FIELDS)
         if problem is not None:
             self.refused_commands += 1
             self._log.error(f'refused:{problem.field}', f'wrench_cmd refused: {problem}; '
                             'holding the previous set-points')
-            self.publish(*self.last_setpoint, msg.header.stamp)
+            self.publish(self.last_setpoint, msg.header.stamp)
             kind = 'non-finite' if not math.isfinite(problem.value) else 'out-of-bound'
             self._report(stamp_ns, diagnostics.WARN, f'{kind} wrench refused: {problem}')
             return
@@ -218,7 +248,11 @@ class AllocatorNode(Node):
         if state is None:
             # Speed unknown: nothing to invert at. Stopped propeller, neutral rudder.
             self.no_odometry_commands += 1
-            self.publish(0.0, 0.0, msg.header.stamp)
+            self.publish(self.zero, msg.header.stamp)
+            self._report(stamp_ns)
+            return
+        if six:
+            self._allocate_sixdof(tau, state, msg.header.stamp)
             self._report(stamp_ns)
             return
         alloc = allocate_for_state(float(tau[0]), float(tau[1]), state, settings.actuators,
@@ -227,17 +261,34 @@ class AllocatorNode(Node):
         self.rudder_clipped += bool(alloc.rudder_saturated)
         demand = (float(tau[0]), float(tau[1]))
         delivered = (float(alloc.tau_u), float(alloc.tau_r))
-        self._sums += (demand[0] ** 2, demand[1] ** 2, delivered[0] ** 2, delivered[1] ** 2)
-        self.last_fraction = tuple(_fraction(d, w) for d, w in zip(delivered, demand))
-        self.publish(float(alloc.rpm), float(alloc.rudder), msg.header.stamp)
+        self._sums[:4] += (demand[0] ** 2, demand[1] ** 2, delivered[0] ** 2, delivered[1] ** 2)
+        self.last_fraction = tuple(_fraction(d, w) for d, w in zip(delivered, demand)) + (1.0,)
+        self.publish((float(alloc.rpm), float(alloc.rudder)), msg.header.stamp)
         self._report(stamp_ns)
 
-    def publish(self, rpm: float, rudder: float, stamp) -> None:
-        """Publish the set-points and remember them."""
-        self.last_setpoint = (rpm, rudder)
+    def _allocate_sixdof(self, tau: np.ndarray, state: np.ndarray, stamp) -> None:
+        """Allocate ``[tau_u, tau_q, tau_r]`` to the propeller, rudder and stern planes."""
+        current = self.settings.declared_current or (0.0, 0.0)
+        tau_u, tau_q, tau_r = (float(v) for v in tau)
+        alloc = allocate_sixdof(tuple(state.tolist()), tau_u, tau_q, tau_r, self.settings.sixdof,
+                                float(current[0]), float(current[1]))
+        self.rpm_clipped += bool(alloc.rpm_saturated)
+        self.rudder_clipped += bool(alloc.rudder_saturated)
+        self.stern_clipped += bool(alloc.stern_saturated)
+        demand = (tau_u, tau_r, tau_q)
+        delivered = (float(alloc.tau_u), float(alloc.tau_r), float(alloc.tau_q))
+        self._sums += (demand[0] ** 2, demand[1] ** 2, delivered[0] ** 2, delivered[1] ** 2,
+                       demand[2] ** 2, delivered[2] ** 2)
+        self.last_fraction = tuple(_fraction(d, w) for d, w in zip(delivered, demand))
+        self.publish((float(alloc.rpm), float(alloc.rudder), float(alloc.stern)), stamp)
+
+    def publish(self, setpoint: tuple, stamp) -> None:
+        """Publish the set-points ``(rpm, rudder[, stern])`` and remember them."""
+        self.last_setpoint = tuple(setpoint)
         self.commands += 1
-        self.actuator_pub.publish(actuator_message(rpm, rudder, stamp, self.settings.names,
-                                                   self.boundary.frames.body, out=self._msg))
+        self.actuator_pub.publish(actuator_message(
+            setpoint[0], setpoint[1], stamp, self.settings.names, self.boundary.frames.body,
+            out=self._msg, stern=setpoint[-1]))
 
     # Faults and diagnostics -------------------------------------------------------------
     def check_timeout(self) -> None:
@@ -262,7 +313,7 @@ class AllocatorNode(Node):
             if self.pending is not None:
                 self.no_odometry_commands += 1
             self.pending = None
-            self.publish(0.0, 0.0, stamp)
+            self.publish(self.zero, stamp)
             self.get_logger().error(f'no odometry for {age:.2f} s (odom_timeout '
                                     f'{self.settings.odom_timeout} s): zero rpm, neutral rudder')
             self._report(now.nanoseconds, diagnostics.ERROR, f'odometry timeout ({age:.2f} s)')
@@ -273,6 +324,11 @@ class AllocatorNode(Node):
         sums = self._sums
         return (_fraction(math.sqrt(sums[2]), math.sqrt(sums[0])),
                 _fraction(math.sqrt(sums[3]), math.sqrt(sums[1])))
+
+    @property
+    def delivered_fraction_pitch(self) -> float:
+        """RMS of the delivered over the demanded tau_q since the start (plant 6dof)."""
+        return _fraction(math.sqrt(self._sums[5]), math.sqrt(self._sums[4]))
 
     def _report(self, stamp_ns: int, level=diagnostics.OK, message: Optional[str] = None):
         if level == diagnostics.OK and stamp_ns < self._next_diagnostics_ns:
@@ -293,16 +349,22 @@ class AllocatorNode(Node):
                   'refused_commands': self.refused_commands,
                   'rejected_odometry': self.rejected_odometry,
                   'no_odometry_commands': self.no_odometry_commands}
+        if self.settings.sixdof is not None:
+            values.update(stern_deg=math.degrees(self.last_setpoint[2]),
+                          delivered_fraction_pitch=self.last_fraction[2],
+                          delivered_rms_fraction_pitch=self.delivered_fraction_pitch,
+                          stern_clipped=self.stern_clipped)
         values.update(self.boundary.diagnostic()[2])
         self.diag_pub.publish(diagnostics.status_array(
             ns_to_time(max(stamp_ns, 0)), self.get_fully_qualified_name(), level,
-            message or ('clipping' if self.rpm_clipped or self.rudder_clipped else 'OK'),
+            message or ('clipping' if self.rpm_clipped or self.rudder_clipped
+                        or self.stern_clipped else 'OK'),
             values))
 
 
-def _wrench_problem(tau: np.ndarray):
+def _wrench_problem(tau: np.ndarray, fields=_WRENCH_FIELDS):
     """Return why a ``[tau_u, tau_r]`` cannot be allocated (not finite, beyond the bound)."""
-    for (name, unit, bound), value in zip(_WRENCH_FIELDS, tau.tolist()):
+    for (name, unit, bound), value in zip(fields, tau.tolist()):
         problem = check_value(name, value, bound, unit)
         if problem is not None:
             return problem

@@ -11,10 +11,13 @@ from typing import Dict
 
 from auv_smc_ros.core.control.config import CurrentInput
 from auv_smc_ros.core.model.currents import current_parameters
+from auv_smc_ros.core.model.sixdof import PlantKind
 from auv_smc_ros.core.scenario import Scenario
 from auv_smc_ros.core.scenario.controller import controller_to_parameters
+from auv_smc_ros.core.scenario.depth import initial_depth, mission_depths
 from auv_smc_ros.core.scenario.sections import miss_rule_to_mapping
 from auv_smc_ros.nodes.actuator_io import actuator_parameters
+from auv_smc_ros.nodes.sixdof_params import depth_parameter
 
 #: Default /clock period of a simulator driven by the harness [s of sim time]: the nodes'
 #: clocks (timers, the odometry timeout) need no more, and the recorder and the metrics take
@@ -23,6 +26,14 @@ CLOCK_PERIOD = 0.1
 
 #: The nodes of one vehicle, in the order the harness creates them.
 NODES = ('simulator', 'supervisor', 'controller')
+
+
+def plant_parameters(scenario: Scenario) -> Dict[str, object]:
+    """Return every node's ``plant`` and ``depth`` (the 6-DOF plant's section; '' in 3-DOF)."""
+    if scenario.plant_kind is not PlantKind.SIX_DOF:
+        return {'plant': PlantKind.THREE_DOF.value, 'depth': ''}
+    return {'plant': PlantKind.SIX_DOF.value,
+            'depth': depth_parameter(scenario.depth, initial_depth(scenario))}
 
 
 def simulator_parameters(scenario: Scenario, mode: str, real_time_factor: float = 1.0,
@@ -47,6 +58,7 @@ def simulator_parameters(scenario: Scenario, mode: str, real_time_factor: float 
     params.update({f'navigation.{k}': v for k, v in scenario.navigation.as_mapping().items()})
     params['actuators'] = scenario.actuators.value
     params.update(actuator_parameters(scenario.actuator_model))
+    params.update(plant_parameters(scenario))
     return params
 
 
@@ -61,6 +73,7 @@ def controller_parameters(scenario: Scenario, lockstep: bool) -> Dict[str, objec
     params.update({'final_radius': scenario.mission.final_radius, 'wait_for_plan': bool(lockstep),
                    'control_trigger': 'tick' if scenario.navigation.active else 'odom'})
     params.update(scenario.limits.as_node_parameters())   # inf: none (0: the vehicle's)
+    params.update(plant_parameters(scenario))
     if scenario.navigation.active:
         # The declared odometry rate: slower odometry is reported on /diagnostics.
         params['odom_rate'] = float(scenario.navigation.rate or 1.0 / scenario.control_period)
@@ -70,7 +83,11 @@ def controller_parameters(scenario: Scenario, lockstep: bool) -> Dict[str, objec
 def supervisor_parameters(scenario: Scenario, lockstep: bool,
                           send_mission: bool = True) -> Dict[str, object]:
     """Return the supervisor node's parameters (the mission unless ``send_mission`` is False)."""
+    six = scenario.plant_kind is PlantKind.SIX_DOF
     return {
+        **plant_parameters(scenario),
+        'waypoint_depths': [float(z) for z in mission_depths(scenario)]
+        if six and send_mission else [],
         'waypoints': [float(v) for v in scenario.mission.waypoints.ravel()]
         if send_mission else [],
         'acceptance_radius': scenario.mission.acceptance_radius,
@@ -168,9 +185,11 @@ def allocator_parameters(scenario: Scenario) -> Dict[str, object]:
     params: Dict[str, object] = dict(actuator_parameters(scenario.actuator_model))
     params['declared_current'] = [] if scenario.current is None \
         else [float(v) for v in scenario.current]
+    params.update(plant_parameters(scenario))
     return params
 
 
 __all__ = ['allocator_parameters', 'CLOCK_PERIOD', 'controller_parameters',
-           'envelope_parameters', 'node_parameters', 'NODES', 'simulator_parameters',
+           'envelope_parameters', 'node_parameters', 'NODES', 'plant_parameters',
+           'simulator_parameters',
            'supervisor_parameters']

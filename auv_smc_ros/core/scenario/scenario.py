@@ -241,8 +241,8 @@ class Scenario:
         ``what`` names the user that flies the 3-DOF plant only (the nodes, the batch).
         """
         if self.plant_kind is PlantKind.SIX_DOF:
-            raise ConfigError(f'scenario {self.name}: plant 6dof is flown offline only for now '
-                              f'(simulate); {what} flies the 3-DOF plant (plant: 3dof, '
+            raise ConfigError(f'scenario {self.name}: plant 6dof is flown by simulate and '
+                              f'mission only for now; {what} flies the 3-DOF plant (plant: 3dof, '
                               '--plant 3dof for a planar mission)')
         return self
 

@@ -31,7 +31,7 @@ DEPTH_COLUMNS = ('z', 'phi', 'theta', 'w', 'p', 'q', 'tau_q', 'z_ref', 'z_target
 #: The stern planes' columns with the REMUS actuators [rad, rad, N m, 0 or 1].
 STERN_COLUMNS = ('stern_cmd', 'stern', 'M_actuators', 'stern_saturated')
 #: Columns of the 12-state in the horizontal state ``[x, y, psi, u, v, r]`` ...
-_HORIZONTAL = [0, 1, 5, 6, 7, 11]
+HORIZONTAL_COLUMNS = _HORIZONTAL = [0, 1, 5, 6, 7, 11]
 #: ... and in the depth columns ``z, phi, theta, w, p, q``.
 _VERTICAL = [2, 3, 4, 8, 9, 10]
 #: The 3-DOF actuator columns and the stern columns in SIXDOF_ACTUATOR_COLUMNS.
@@ -81,5 +81,6 @@ def run_metrics(trajectory: Trajectory) -> Dict[str, object]:
     return metrics
 
 
-__all__ = ['DEPTH_COLUMNS', 'depth_trajectory', 'DepthTrajectory', 'run_metrics',
+__all__ = ['DEPTH_COLUMNS', 'depth_trajectory', 'DepthTrajectory', 'HORIZONTAL_COLUMNS',
+           'run_metrics',
            'STERN_COLUMNS']
