@@ -71,12 +71,14 @@ def test_sixdof_odometry_round_trips_in_ned_and_enu():
     assert path_to_points3(path).tolist() == [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]
 
 
-@pytest.mark.parametrize('name, duration, bag', [
-    ('ros_3d', 40.0, True), ('remus_dive_survey', 30.0, False)])
-def test_lockstep_through_the_nodes_equals_simulate_sixdof(tmp_path, name, duration, bag):
+@pytest.mark.parametrize('name, duration, bag, convention', [
+    ('ros_3d', 40.0, True, 'ned'), ('remus_dive_survey', 30.0, False, 'ned'),
+    ('ros_3d', 20.0, False, 'enu')])     # ENU: z up, the FLU pitch moment at the boundary
+def test_lockstep_through_the_nodes_equals_simulate_sixdof(tmp_path, name, duration, bag,
+                                                           convention):
     scenario = load_scenario(name).with_overrides(duration=duration)
     path = str(tmp_path / 'run.mcap') if bag else None
-    with Harness(scenario, bag=path) as harness:
+    with Harness(scenario, bag=path, frame_convention=convention) as harness:
         result = harness.run()
     offline = scenario.run()
     run = offline.sixdof
@@ -246,3 +248,22 @@ def test_euler_quaternion_is_the_plants_rotation():
                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
     np.testing.assert_allclose(rot.ravel(), scalar.rotation(phi, theta, psi), atol=1e-15)
+
+
+def test_the_6dof_remus_simulator_refuses_a_non_finite_stern_plane_set_point(ros_context):
+    from auv_smc_ros.nodes.actuator_io import actuator_message
+    _, params = sixdof_params('remus_dive_survey', autostart=False, publish_clock=False,
+                              actuators='remus')
+    sim = SimulatorNode(context=ros_context, parameter_overrides=params)
+    try:
+        sim.actuator_state_pub = FakePublisher()
+        sim.start()
+        assert sim.actuator_state_pub.messages[-1].name == list(NAMES)
+        sim.on_actuator_cmd(actuator_message(1000.0, 0.1, ns_to_time(0), NAMES, stern=math.nan))
+        assert sim.refused_actuator_commands == 1 and sim.step_index == 0
+        sim.on_actuator_cmd(actuator_message(1000.0, 0.1, ns_to_time(0), NAMES, stern=0.2))
+        assert sim.step_index == 1
+        values, _ = actuator_values(sim.actuator_state_pub.messages[-1], NAMES)
+        assert 0.0 < values[2] < 0.2      # the stern planes' servo moved towards 0.2 rad
+    finally:
+        sim.destroy_node()

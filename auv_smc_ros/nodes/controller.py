@@ -544,6 +544,8 @@ class ControllerNode(Node):
             self.queued_odometry = []
             self.odom_rate_monitor.reset()
             self.last_tau = (0.0, 0.0)
+            if self.sixdof is not None:
+                self.sixdof.hold()
             self.pending_odom = None
             self.wrench_pub.publish(wrench_command(0.0, 0.0, now.to_msg()))
             self.get_logger().error(f'no odometry for {age:.2f} s (odom_timeout '
