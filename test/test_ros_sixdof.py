@@ -104,6 +104,8 @@ def test_lockstep_through_the_nodes_equals_simulate_sixdof(tmp_path, name, durat
         np.testing.assert_allclose(recorded.depth[:, 9], run.pitch_reference, rtol=0,
                                    atol=1e-9)
         assert 'depth' in make_figures(recorded)
+        from auv_smc_ros.commands import main
+        assert main(['rerun', path]) == 2      # the 3-DOF replay refuses it in one line
 
 
 def test_the_6dof_simulator_integrates_the_wrench_and_publishes_depth_and_attitude(

@@ -20,6 +20,7 @@ from typing import Any, Dict, Mapping, Optional, Tuple
 from auv_smc_ros.core.control.command import (ActuatorLimits, CRUISE_SPEED, LIMIT_NAMES,
                                               node_limits, vehicle_limits)
 from auv_smc_ros.core.errors import ConfigError, InputError
+from auv_smc_ros.core.model.sixdof import PlantKind
 from auv_smc_ros.core.resources import load_yaml
 from auv_smc_ros.core.runlog import METADATA_NAME, scenario_from_metadata
 from auv_smc_ros.core.scenario import load_scenario
@@ -153,6 +154,10 @@ def controller_source(*, scenario: Optional[str] = None, params_file=None,
 
     """
     recorded = scenario_from_metadata(metadata or {}, bag_name)
+    if recorded is not None and recorded.plant_kind is PlantKind.SIX_DOF:
+        raise RerunError(f'{bag_name}: the run flew plant 6dof (scenario {recorded.name!r}); '
+                         'rerun replays the 3-DOF controller only for now (plot draws the bag, '
+                         'mission flies it again)')
     if scenario is not None:
         chosen = load_scenario(scenario)
         config, radius, origin = chosen.controller, chosen.mission.final_radius, \
