@@ -79,6 +79,9 @@ class Commander:
                                          **fields)
         return self.send(self.follow, goal)
 
+    def go_to_pose_stamped(self, pose, **fields):
+        return self.send(self.navigate, self.NavigateToPose.Goal(pose=pose, **fields))
+
     def go_to_pose(self, x, y, **fields):
         return self.send(self.navigate, self.NavigateToPose.Goal(pose=self.pose(x, y),
                                                                  **fields))
@@ -343,3 +346,22 @@ def test_number_of_recoveries_counts_the_failed_approaches(commander):
     assert set(recoveries) == {0, 1, 2}   # the third failed approach ends the goal
     events = commander.harness.supervisor.supervisor.events
     assert [e.kind.value for e in events] == ['failed_approach'] * 3 + ['goal_failed']
+
+
+@pytest.mark.parametrize('commander', [load_scenario('ros_3d').with_overrides(duration=30.0)],
+                         indirect=True, ids=['ros_3d'])
+def test_a_6dof_goal_flies_its_poses_depths_and_one_too_deep_is_refused(commander):
+    # plant 6dof (issue 21): the poses' z (NED, down) are the way-points' depths.
+    poses = [commander.pose(10.0, 0.0), commander.pose(20.0, 0.0)]
+    poses[0].pose.position.z, poses[1].pose.position.z = 3.0, 4.0
+    handle = commander.send(commander.follow, commander.FollowWaypoints.Goal(poses=poses))
+    assert handle.accepted
+    commander.harness.run(until_s=1.0)
+    supervisor = commander.harness.supervisor
+    assert supervisor.mission.n == 2 and supervisor.depths == (3.0, 4.0)
+    deep = commander.pose(10.0, 5.0)
+    deep.pose.position.z = 150.0          # below the REMUS 100's 100 m
+    refused = supervisor.refused_goals
+    answer = commander.wait_for_result(commander.go_to_pose_stamped(deep), limit_s=5.0)
+    assert answer.status == STATUS_ABORTED
+    assert supervisor.refused_goals == refused + 1 and supervisor.depths == (3.0, 4.0)
