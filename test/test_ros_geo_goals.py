@@ -358,3 +358,36 @@ def test_a_geodetic_scenario_sets_the_datum_and_a_geo_path_flies_as_the_local_pa
     assert by_geo.metrics['switch_times'] == pytest.approx(by_local.metrics['switch_times'],
                                                            abs=0.05)
     assert len(by_geo.metrics['switch_times']) >= 2
+
+
+def test_on_the_6dof_plant_a_geo_path_altitude_is_the_depth_below_the_datum(geo_client,
+                                                                            capfd):
+    # plant 6dof: depth = datum.altitude - altitude (here datum 2 m above the ellipsoid); a
+    # path whose altitudes are all unspecified flies at depth.planar_depth; a mix is refused
+    # naming the first unspecified pose, as is a pose below the maximum depth.
+    from auv_smc_ros.core.scenario import load_scenario
+    from auv_smc_ros.core.scenario.depth import initial_depth
+    from auv_smc_ros.nodes.sixdof_conversions import path_to_points3
+    from auv_smc_ros.nodes.sixdof_params import depth_parameter
+    scenario = load_scenario('ros_3d')
+    datum = Datum(DATUM.latitude, DATUM.longitude, 2.0)
+    params = _datum_params(datum) + [
+        Parameter('plant', value='6dof'),
+        Parameter('depth', value=depth_parameter(scenario.depth, initial_depth(scenario))),
+        Parameter('infeasible', value='warn')]
+    client = geo_client(params)
+    latlon = to_geodetic(SURVEY[:2], datum)
+    rows = [(lat, lon, alt) for (lat, lon), alt in zip(latlon, (-3.0, -6.5))]
+    plan = path_to_points3(client.plan_after(_geo_types()[1], PATH_TOPIC, geo_path(rows)))
+    np.testing.assert_allclose(plan[:, :2], SURVEY[:2], rtol=0, atol=0.01)
+    assert plan[:, 2].tolist() == pytest.approx([5.0, 8.5], abs=1e-9)
+    unset = [(lat, lon) for lat, lon in latlon]
+    plan = path_to_points3(client.plan_after(_geo_types()[1], PATH_TOPIC, geo_path(unset)))
+    assert plan[:, 2].tolist() == pytest.approx([scenario.depth.planar_depth] * 2)
+    capfd.readouterr()
+    client.refused_after(_geo_types()[1], PATH_TOPIC, geo_path([rows[0], unset[1]]))
+    client.refused_after(_geo_types()[1], PATH_TOPIC,
+                         geo_path([rows[0], (latlon[1][0], latlon[1][1], -500.0)]))
+    err = capfd.readouterr().err
+    assert 'poses[1].position.altitude is NaN (unspecified) while other poses give one' in err
+    assert 'below the vehicle' in err

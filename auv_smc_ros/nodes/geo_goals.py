@@ -14,10 +14,11 @@ Each point is converted into the datum's local tangent plane with pymap3d's exac
 transform (:func:`~auv_smc_ros.core.guidance.geodetic.points_to_local`, the conversion of the
 scenarios' ``geodetic_waypoints``): x north, y east in the core's NED frame, which the plan then
 goes out in in the node's ``frame_convention`` (ENU: x east, y north) and ``frame_prefix``, as
-for a local goal. The supervisor's goals are planar (``goal_pose``'s z is not used either): the
-altitude is checked (NaN, the message's "unspecified", or finite within
-+-:data:`~auv_smc_ros.core.guidance.geodetic.MAX_DATUM_ALTITUDE` m) and not used, the horizontal
-position is taken at the datum's altitude. The header's frame id (WGS-84 is implied), the stamp
+for a local goal. The altitude is checked (NaN, the message's "unspecified", or finite within
++-:data:`~auv_smc_ros.core.guidance.geodetic.MAX_DATUM_ALTITUDE` m); on the 3-DOF plant it is
+not used (the horizontal position is taken at the datum's altitude), on the 6-DOF plant
+(``plant: 6dof``) a pose's depth is ``datum.altitude - altitude`` (:func:`goal_depths_of`; every
+altitude NaN: ``depth.planar_depth``), checked against the depth envelope as a local goal's. The header's frame id (WGS-84 is implied), the stamp
 and the orientation are not used.
 
 Refusals (one logged line naming the field and the value; the mission in progress is kept and
@@ -36,7 +37,7 @@ starts without these two topics and logs one warning.
 """
 
 import math
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.guidance.geodetic import Datum, MAX_DATUM_ALTITUDE, points_to_local
@@ -140,6 +141,24 @@ def geo_poses_to_local(poses: Sequence, datum: Optional[Datum], field: str,
                                [f'{field}[{i}].pose.position' for i in range(count)])
 
 
+def goal_depths_of(poses: Sequence, datum) -> Union[None, List[float], str]:
+    """
+    Return the depths [m] of geodetic poses on the 6-DOF plant: ``datum.altitude - altitude``.
+
+    Every altitude NaN (unspecified): None (the supervisor's ``depth.planar_depth``); every
+    one finite: their depths below the datum; a mix: the refusal's text (``[i]`` naming the
+    first unspecified pose).
+    """
+    altitudes = [float(getattr(p, 'pose', p).position.altitude) for p in poses]   # stamped or not
+    unset = [i for i, a in enumerate(altitudes) if math.isnan(a)]
+    if len(unset) == len(altitudes):
+        return None
+    if unset:
+        return (f'[{unset[0]}].position.altitude is NaN (unspecified) while other poses give '
+                'one: give every pose an altitude or none')
+    return [datum.altitude - a for a in altitudes]
+
+
 def geographic_types() -> Optional[Tuple[type, type]]:
     """Return ``(GeoPoseStamped, GeoPath)``, or None where geographic_msgs is not installed."""
     try:
@@ -183,7 +202,15 @@ class GeoGoals:
             node.refused_goals += 1
             node.get_logger().error(f'{topic} refused: {err}; mission kept')
             return False
-        return node.start_mission(points[:1] if single else points, f'{topic} topic')
+        depths = None
+        if node.settings.depth is not None:   # plant 6dof: depth = datum altitude - altitude
+            depths = goal_depths_of(poses[:1] if single else poses, node.settings.datum)
+            if isinstance(depths, str):
+                node.refused_goals += 1
+                node.get_logger().error(f'{topic} refused: {field}{depths}; mission kept')
+                return False
+        return node.start_mission(points[:1] if single else points, f'{topic} topic',
+                                  depths=depths)
 
     def on_goal(self, msg) -> None:
         """Start a single-point (DP) mission at a GeoPoseStamped's latitude and longitude."""
@@ -195,5 +222,5 @@ class GeoGoals:
 
 
 __all__ = ['DATUM_SPECS', 'datum_from_values', 'GeoGoals', 'geo_points_to_local',
-           'geo_poses_to_local', 'geographic_types', 'GOAL_TOPIC', 'PATH_TOPIC',
-           'unset_datum_names']
+           'geo_poses_to_local', 'geographic_types', 'goal_depths_of', 'GOAL_TOPIC',
+           'PATH_TOPIC', 'unset_datum_names']
