@@ -21,3 +21,15 @@ def test_demo_flies_the_mission_and_writes_the_bag_the_metrics_and_the_figures(t
     offline = trajectory_metrics(load_scenario('ros_waypoints').run())
     assert metrics['reached'] and offline['reached']
     assert metrics['switch_times'] == pytest.approx(offline['switch_times'], abs=1e-9)
+
+
+def test_a_demo_run_that_is_not_reached_writes_its_outputs_and_exits_1(tmp_path, capfd):
+    # As mission and simulate: the outputs are written, one line says why, exit status 1.
+    import yaml
+    from auv_smc_ros.core.scenario.loading import scenario_to_mapping
+    short = load_scenario('ros_waypoints').with_overrides(duration=3.0)
+    path = tmp_path / 'short.yaml'
+    path.write_text(yaml.safe_dump(scenario_to_mapping(short)))
+    assert main(['demo', '--out', str(tmp_path / 'out'), '--scenario', str(path)]) == 1
+    assert (tmp_path / 'out' / f'{short.name}.json').stat().st_size > 0
+    assert 'NOT reached: not within its 3 s' in capfd.readouterr().err

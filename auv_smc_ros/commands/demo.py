@@ -7,7 +7,8 @@ import time
 from auv_smc_ros.analysis.plots import plot_run
 from auv_smc_ros.analysis.rundata import load_run
 from auv_smc_ros.commands import mission
-from auv_smc_ros.commands.options import format_summary, write_json
+from auv_smc_ros.commands.options import format_summary, not_reached, write_json
+from auv_smc_ros.core.errors import RunError
 from auv_smc_ros.core.scenario import load_scenario
 
 NAME = 'demo'
@@ -41,4 +42,6 @@ def main(args: argparse.Namespace) -> int:
                               acceptance_radius=scenario.mission.acceptance_radius), out)
     print('  plots: ' + ', '.join(str(f) for f in plots.files))
     print(f'demo done in {time.perf_counter() - started:.1f} s; outputs in {out}/')
+    if not result.metrics['reached']:     # the outputs are written: then exit status 1
+        raise RunError(not_reached(scenario.name, scenario.duration, result.metrics))
     return 0
