@@ -1,26 +1,33 @@
 """
 The 6-DOF batch (issue 21): the compiled kernel and its fallback against ``simulate_sixdof``.
 
-* the scalar forms the kernel compiles give the Python sources' numbers bit for bit: the glide
-  and the leg reference (core/guidance/depth.py), the loiter's aim (core/guidance/station.py),
-  the diving law (core/control/diving.py) on many states, references and gains; a change of one
-  of those sources that is not made in its scalar form fails here;
+* the scalar forms the kernel compiles give the Python sources' numbers bit for bit: the glide,
+  the leg reference, the along-track distance and the glide reference of the loiter's helix
+  (core/guidance/depth.py), the loiter's aim (core/guidance/station.py), the diving law
+  (core/control/diving.py) on many states, references and gains, the current observer
+  (core/control/current_observer.py) along random measurement sequences; a change of one of
+  those sources that is not made in its scalar form fails here;
 * the kernel's source run as plain Python flies ``simulate_sixdof``'s trajectory bit for bit
-  (ideal actuators with the loiter, the REMUS actuators in a current, an uncertainty draw);
+  (ideal actuators with the loiter and the horizontal laws on the observer's estimate, the
+  REMUS actuators in a current with the true current as input, no estimate at all, an
+  uncertainty draw, a failed goal with ``on_failure: surface`` on both actuators);
 * compiled, it agrees with the fallback within the tolerances below (numba's libm ``tanh``,
   ``atan2`` and ``hypot`` differ from numpy's and CPython's in the last bit), the discrete
   outcomes equal;
-* the features the kernel does not compile run the fallback, ``kernel: numpy`` too.
+* the features the kernel does not compile (the ILOS baseline, a Gauss-Markov current) run the
+  fallback, ``kernel: numpy`` too.
 """
 
 from dataclasses import replace
 import math
 import random
 
-from auv_smc_ros.core.control import diving
-from auv_smc_ros.core.control.config import CurrentInput
+from auv_smc_ros.core.control import current_observer, current_observer_scalar, diving
+from auv_smc_ros.core.control.command import ActuatorLimits
+from auv_smc_ros.core.control.config import ControllerType, CurrentEstimator, CurrentInput
 from auv_smc_ros.core.control.diving_scalar import diving_moment, gain_parameters
 from auv_smc_ros.core.guidance import depth, depth_scalar, station
+from auv_smc_ros.core.guidance.failure import FailureAction
 from auv_smc_ros.core.model.currents import GaussMarkov
 from auv_smc_ros.core.model.sixdof_vehicle import SixDofVehicle
 from auv_smc_ros.core.scenario import load_scenario
@@ -73,6 +80,51 @@ def test_glide_and_leg_reference_follow_core_guidance_depth():
         assert depth_scalar.path_angle(got[1], got[3], speed) == reference.path_angle(speed)
         assert depth_scalar.path_angle_rate(got[1], got[2], got[3], speed) == \
             reference.path_angle_rate(speed)
+
+
+def test_glide_reference_and_along_track_follow_core_guidance_depth():
+    rng = random.Random(6)
+    for _ in range(300):
+        path = depth.GlidePath(math.radians(rng.uniform(2.0, 55.0)), rng.uniform(0.5, 20.0))
+        glide = (path.max_slope, path.blend)
+        z0, z1 = rng.uniform(0, 20), rng.choice((None, rng.uniform(0, 20)))
+        z1 = z0 if z1 is None else z1
+        s = rng.choice((rng.uniform(-10.0, 150.0), math.inf, 0.0))
+        rate = rng.uniform(-2, 2)
+        assert depth_scalar.glide_reference(s, z0, z1, rate, *glide) == \
+            tuple(depth.glide_reference(s, z0, z1, rate, path))
+        start = (rng.uniform(-50, 50), rng.uniform(-50, 50))
+        end = rng.choice((start, (start[0] + 1e-7, start[1]),
+                          (rng.uniform(-50, 50), rng.uniform(-50, 50))))
+        position = (rng.uniform(-60, 60), rng.uniform(-60, 60))
+        assert depth_scalar.along_track(*position, *start, *end) == \
+            depth.along_track(position, start, end)
+
+
+def test_current_observer_follows_core_control_current_observer():
+    rng = random.Random(13)
+    base = load_scenario('ros_3d').controller
+    for trial in range(40):
+        settings = replace(base.current, bandwidth=rng.uniform(0.1, 2.0),
+                           damping=rng.uniform(0.5, 2.0),
+                           max_speed=rng.choice((0.05, 0.3, 3.0)))
+        config = replace(base, current=settings)
+        law, parameters = config.law_parameters, \
+            current_observer_scalar.observer_parameters(config)
+        t = rng.uniform(0.0, 5.0)
+        h = np.array([rng.uniform(-20, 20) for _ in range(3)]
+                     + [rng.uniform(-1, 1) for _ in range(3)])
+        expected = current_observer.observer_start(h, t)
+        got = current_observer_scalar.observer_begin(tuple(h.tolist()), t, 0.0, 0.0)
+        for _ in range(60):
+            t = t + rng.choice((0.01, 0.05, 0.0, 1.5, -0.2, rng.uniform(0.0, 1.0)))
+            h = h + np.array([rng.uniform(-0.05, 0.05) for _ in range(6)])
+            tau = np.array((rng.uniform(-50, 50), rng.uniform(-10, 10)))
+            expected = current_observer.observer_update(expected, h, t, tau, config)
+            got = current_observer_scalar.observer_advance(got, tuple(h.tolist()), t,
+                                                           float(tau[0]), law, parameters)
+            assert got == (expected.u_hat, expected.v_hat, expected.v_north, expected.v_east,
+                           *expected.x[2:6].tolist(), expected.t)
 
 
 def test_loiter_aim_follows_core_guidance_station():
@@ -132,17 +184,44 @@ def _assert_same_run(expected, got):
         (expected.start, expected.control_period, expected.pitch_moment_limit)
 
 
-@pytest.mark.parametrize('name, duration, current', [
-    ('ros_3d', None, (0.2, 200.0)),                 # the whole mission: the loiter at 8 m
-    ('remus_dive_survey', 90.0, (0.3, 45.0)),       # the REMUS actuators: the dive
+def _no_estimate(scenario):
+    laws = scenario.controller
+    return scenario.with_overrides(controller=replace(laws, current=replace(
+        laws.current, estimator=CurrentEstimator.NONE, input=CurrentInput.NONE)))
+
+
+@pytest.mark.parametrize('name, duration, current, estimate', [
+    ('ros_3d', None, (0.2, 200.0), True),           # the loiter at 8 m, the observer's estimate
+    ('ros_3d', 40.0, (0.2, 200.0), False),          # no estimate: the still-water laws
+    ('remus_dive_survey', 90.0, (0.3, 45.0), True),  # the REMUS actuators, the true current
 ])
-def test_kernel_source_flies_simulate_sixdof_bit_for_bit(name, duration, current):
-    batch = sixdof_seed_batch(_scenario(name, duration, current=current), [4, 9])
+def test_kernel_source_flies_simulate_sixdof_bit_for_bit(name, duration, current, estimate):
+    scenario = _scenario(name, duration, current=current)
+    batch = sixdof_seed_batch(scenario if estimate else _no_estimate(scenario), [4, 9])
     runs = list(batch.compiled(interpreted=True))
     for i, got in enumerate(runs):
         _assert_same_run(batch.single(i), got)
-    if name == 'ros_3d':
+    if name == 'ros_3d' and estimate:
         assert runs[0].loitering.any()
+
+
+def _failing(duration, **changes):
+    """ros_waypoints on the 6-DOF plant with 0.1 N m of yaw: the goal fails (on_failure)."""
+    scenario = load_scenario('ros_waypoints').with_overrides(
+        plant_kind='6dof', limits=ActuatorLimits(0.0, 0.1), duration=duration,
+        control_period=0.05, integration_step=0.05, **changes)
+    return scenario.with_overrides(mission=replace(scenario.mission,
+                                                   on_failure=FailureAction.SURFACE))
+
+
+@pytest.mark.parametrize('duration, changes', [(340.0, {}),
+                                               (430.0, {'actuators': 'remus',
+                                                        'infeasible': 'warn'})])
+def test_kernel_source_surfaces_a_failed_goal_as_simulate_sixdof(duration, changes):
+    batch = sixdof_seed_batch(_failing(duration, **changes), [0])
+    got = next(batch.compiled(interpreted=True))
+    _assert_same_run(batch.single(0), got)
+    assert np.any(got.diving_mode == int(diving.DivingMode.SURFACE))
 
 
 def _compare_metrics(expected, got):
@@ -171,14 +250,26 @@ def test_compiled_kernel_agrees_with_the_fallback(name, current):
                          run_metrics(depth_trajectory(got)))
 
 
+@needs_numba
+def test_compiled_kernel_surfaces_a_failed_goal_as_the_fallback():
+    batch = sixdof_seed_batch(_failing(340.0), [0])
+    assert batch.backend('compiled') == 'compiled'
+    got, expected = next(batch.compiled()), batch.single(0)
+    np.testing.assert_array_equal(got.sigma, expected.sigma)
+    np.testing.assert_array_equal(got.diving_mode, expected.diving_mode)
+    _compare_metrics(run_metrics(depth_trajectory(expected)), run_metrics(depth_trajectory(got)))
+
+
 def test_features_the_kernel_does_not_compile_run_the_fallback():
     scenario = _scenario('ros_3d', 5.0)
     batch = sixdof_seed_batch(scenario, [1])
     assert batch.backend('numpy') == 'fallback'
+    assert scenario.controller.current.estimator is CurrentEstimator.OBSERVER
+    assert batch.backend('auto') == ('compiled' if HAS_NUMBA else 'fallback')
     laws = scenario.controller
-    observer = scenario.with_overrides(controller=replace(
-        laws, current=replace(laws.current, input=CurrentInput.NONE)))
-    assert sixdof_seed_batch(observer, [1]).backend('auto') == 'fallback'
+    baseline = scenario.with_overrides(controller=replace(
+        laws, controller_type=ControllerType.ILOS))
+    assert sixdof_seed_batch(baseline, [1]).backend('auto') == 'fallback'
     varying = scenario.with_overrides(current=(0.3, 10.0), current_variation=GaussMarkov())
     assert sixdof_seed_batch(varying, [1]).backend('auto') == 'fallback'
     expected = run_metrics(scenario.with_overrides(seed=1).run())

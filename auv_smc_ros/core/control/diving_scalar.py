@@ -25,7 +25,7 @@ from auv_smc_ros.core.model.sixdof_scalar import (generalized_forces, Q_MINV, ro
 (G_BANDWIDTH, G_SLOPE, G_CORRECTION, G_PITCH_LIMIT, G_REACHING, G_BOUND, G_PHI, G_MIN_SPEED,
  G_MAX_MOMENT) = range(9)
 #: The DivingMode values (core/control/diving.py), as plain ints.
-MODE_DEPTH, MODE_PITCH_HOLD = 1, 2
+MODE_DEPTH, MODE_PITCH_HOLD, MODE_SURFACE = 1, 2, 3
 
 
 def gain_parameters(gains) -> tuple:
@@ -116,4 +116,5 @@ COMPILED = ('smoothstep', 'flight_path', 'pitch_reference', 'diving_moment')
 
 __all__ = ['diving_moment', 'flight_path', 'G_BANDWIDTH', 'G_BOUND', 'G_CORRECTION',
            'G_MAX_MOMENT', 'G_MIN_SPEED', 'G_PHI', 'G_PITCH_LIMIT', 'G_REACHING', 'G_SLOPE',
-           'gain_parameters', 'MODE_DEPTH', 'MODE_PITCH_HOLD', 'pitch_reference', 'smoothstep']
+           'gain_parameters', 'MODE_DEPTH', 'MODE_PITCH_HOLD', 'MODE_SURFACE', 'pitch_reference',
+           'smoothstep']

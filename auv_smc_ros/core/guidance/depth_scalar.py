@@ -2,7 +2,8 @@
 The depth reference of a leg and the loiter's aim point in plain floats, for the compiled batch.
 
 The glide (G1) of :mod:`~auv_smc_ros.core.guidance.depth` (:func:`glide_shape`,
-:func:`glide_length`, :func:`glide_profile`, :func:`leg_reference`, the flight-path angle of
+:func:`glide_length`, :func:`glide_profile`, :func:`leg_reference`, :func:`glide_reference`,
+:func:`along_track`, the flight-path angle of
 :class:`~auv_smc_ros.core.guidance.depth.DepthReference` and its rate) and the loiter's vector
 field of :func:`~auv_smc_ros.core.guidance.station.loiter_aim`, written as functions of floats
 and tuples (no dataclass, no NamedTuple), in the same operations in the same order, so that
@@ -75,9 +76,34 @@ def leg_reference(px: float, py: float, vx: float, vy: float, x0: float, y0: flo
     tx, ty = dx / length, dy / length
     s = (px - x0) * tx + (py - y0) * ty
     s_dot = vx * tx + vy * ty
+    return glide_reference(s, z0, z1, s_dot, max_slope, blend)
+
+
+def glide_reference(s: float, z0: float, z1: float, along_rate: float, max_slope: float,
+                    blend: float) -> tuple:
+    """
+    Return the reference of a glide from ``z0`` to ``z1`` [m] at distance ``s`` [m] along it.
+
+    ``along_rate``: ds/dt [m/s]; exactly ``z1`` once ``s`` is past :func:`glide_length`
+    (depth.glide_reference: a leg's, or the loiter's helix along the arc flown).
+    """
     offset, slope, curvature = glide_profile(s, z1 - z0, max_slope, blend)
     depth = z1 if s >= glide_length(z1 - z0, max_slope, blend) else z0 + offset
-    return depth, slope, curvature, s_dot, z1
+    return depth, slope, curvature, along_rate, z1
+
+
+def along_track(px: float, py: float, x0: float, y0: float, x1: float, y1: float) -> float:
+    """
+    Return the along-track distance [m] of ``(px, py)`` on the leg ``(x0, y0) -> (x1, y1)``.
+
+    ``inf`` for a leg shorter than :data:`MIN_LEG_LENGTH` (depth.along_track).
+    """
+    dx, dy = x1 - x0, y1 - y0
+    length = math.hypot(dx, dy)
+    if length < MIN_LEG_LENGTH:
+        return math.inf
+    tx, ty = dx / length, dy / length
+    return (px - x0) * tx + (py - y0) * ty
 
 
 def path_angle(slope: float, along_rate: float, horizontal_speed: float) -> float:
@@ -116,8 +142,9 @@ def loiter_aim(px: float, py: float, heading: float, cx: float, cy: float, radiu
 
 
 #: The functions :mod:`~auv_smc_ros.core.simulation.compiled` compiles.
-COMPILED = ('glide_shape', 'glide_length', 'glide_profile', 'leg_reference', 'path_angle',
-            'path_angle_rate', 'loiter_aim')
+COMPILED = ('glide_shape', 'glide_length', 'glide_profile', 'glide_reference', 'leg_reference',
+            'along_track', 'path_angle', 'path_angle_rate', 'loiter_aim')
 
-__all__ = ['glide_length', 'glide_profile', 'glide_shape', 'leg_reference', 'loiter_aim',
-           'MIN_LEG_LENGTH', 'MIN_SPEED', 'path_angle', 'path_angle_rate']
+__all__ = ['along_track', 'glide_length', 'glide_profile', 'glide_reference', 'glide_shape',
+           'leg_reference', 'loiter_aim', 'MIN_LEG_LENGTH', 'MIN_SPEED', 'path_angle',
+           'path_angle_rate']

@@ -125,8 +125,13 @@ def allocate_sixdof(state: tuple, tau_u: float, tau_q: float, tau_r: float, a,
     return SixDofAllocation(*allocation_values(state, tau_u, tau_q, tau_r, a, v_north, v_east))
 
 
-#: The functions :mod:`~auv_smc_ros.core.simulation.compiled` compiles.
-COMPILED = ('_fin', '_rpm', 'water_velocity', 'allocation_values')
+def surface_values(state, a, v_north: float, v_east: float) -> tuple:
+    """Return the fields of :func:`surface_allocation` as a plain tuple (numba compiles it)."""
+    u_r, _, w_r = water_velocity(state, v_north, v_east)
+    q_s = fin_speed_squared(u_r, w_r - a[A_XSTERN] * state[10])
+    stern = math.copysign(a[A_SMAX], a[A_MUUDS])
+    drag = abs(a[A_ZUUDS]) * abs(q_s) * stern * stern
+    return (0.0, 0.0, stern, -drag, a[A_MUUDS] * q_s * stern, 0.0, False, False, True)
 
 
 def surface_allocation(state: tuple, a, v_north: float = 0.0,
@@ -141,14 +146,12 @@ def surface_allocation(state: tuple, a, v_north: float = 0.0,
     count as saturated (at their limit on purpose). A failed goal with ``on_failure: surface``
     (:mod:`~auv_smc_ros.core.guidance.failure`).
     """
-    u_r, _, w_r = water_velocity(state, v_north, v_east)
-    q_s = fin_speed_squared(u_r, w_r - a[A_XSTERN] * state[10])
-    stern = math.copysign(a[A_SMAX], a[A_MUUDS])
-    drag = abs(a[A_ZUUDS]) * abs(q_s) * stern * stern
-    return SixDofAllocation(0.0, 0.0, stern, -drag, a[A_MUUDS] * q_s * stern, 0.0,
-                            False, False, True)
+    return SixDofAllocation(*surface_values(state, a, v_north, v_east))
 
+
+#: The functions :mod:`~auv_smc_ros.core.simulation.compiled` compiles.
+COMPILED = ('_fin', '_rpm', 'water_velocity', 'allocation_values', 'surface_values')
 
 
 __all__ = ['allocate_sixdof', 'allocation_values', 'SixDofAllocation', 'surface_allocation',
-           'water_velocity']
+           'surface_values', 'water_velocity']

@@ -50,6 +50,7 @@ SOURCES = ('auv_smc_ros.core.control.scalar_laws', 'auv_smc_ros.core.model.scala
            'auv_smc_ros.core.guidance.sigma_rule', 'auv_smc_ros.core.simulation.batch_kernel',
            'auv_smc_ros.core.model.sixdof_scalar', 'auv_smc_ros.core.model.sixdof_allocation',
            'auv_smc_ros.core.guidance.depth_scalar', 'auv_smc_ros.core.control.diving_scalar',
+           'auv_smc_ros.core.control.current_observer_scalar',
            'auv_smc_ros.core.simulation.sixdof_kernel')
 
 

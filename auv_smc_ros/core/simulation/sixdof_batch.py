@@ -31,9 +31,11 @@ from typing import Callable, Iterator, List, Optional, Sequence, Tuple
 from auv_smc_ros.core.control.command import ActuatorLimits
 from auv_smc_ros.core.control.config import ControllerConfig, ControllerType
 from auv_smc_ros.core.control.current_observer import clip_speed, CurrentTracker
+from auv_smc_ros.core.control.current_observer_scalar import observer_parameters
 from auv_smc_ros.core.control.diving import DivingGains
 from auv_smc_ros.core.control.diving_scalar import gain_parameters
 from auv_smc_ros.core.errors import ConfigError, RunError
+from auv_smc_ros.core.guidance.failure import FailureAction
 from auv_smc_ros.core.guidance.sigma_rule import event_capacity, rule_parameters
 from auv_smc_ros.core.guidance.supervisor import EVENT_KINDS
 from auv_smc_ros.core.guidance.waypoints import BALL_TOLERANCE, WaypointEvent
@@ -46,8 +48,10 @@ from auv_smc_ros.core.simulation.compiled import available as compiled_available
 from auv_smc_ros.core.simulation.depth_trajectory import depth_trajectory, run_metrics
 from auv_smc_ros.core.simulation.simulate import substeps
 from auv_smc_ros.core.simulation.sixdof_kernel import (C_ACTUATORS, C_AUX, C_INTS, C_STATE,
-                                                       C_TAU, EVENT_RECORD, RECORD_COLUMNS,
-                                                       run_kernel, T_DIVERGED, T_EVENTS)
+                                                       C_TAU, EVENT_RECORD, INPUT_NONE,
+                                                       INPUT_OBSERVER, INPUT_TRUTH,
+                                                       RECORD_COLUMNS, run_kernel, T_DIVERGED,
+                                                       T_EVENTS)
 from auv_smc_ros.core.simulation.sixdof_loop import (DepthMission, simulate_sixdof,
                                                      SixDofTrajectory)
 import numpy as np
@@ -61,8 +65,6 @@ def sixdof_unsupported(controller: ControllerConfig, plants: Sequence[SixDofPlan
     """Return why the compiled kernel cannot fly these runs (the feature it lacks), or None."""
     checks = (
         (controller.controller_type is not ControllerType.SMC, 'the ILOS baseline'),
-        (CurrentTracker(controller).enabled and not current_input,
-         "the current observer's estimate as the laws' input"),
         (any(p.current is not None and not isinstance(p.current, ConstantCurrent)
              for p in plants), 'a time-varying (Gauss-Markov) current'))
     for failed, feature in checks:
@@ -90,8 +92,9 @@ class SixDofBatch:
     The runs of one 6-DOF batch (the arguments of :func:`simulate_sixdof`, N plants).
 
     ``current_input``: each vehicle's laws take its true current (``input: truth``), else the
-    controller's own estimate (or none); ``nominal``: the diving law's model (None: each
-    vehicle's own, as in :func:`simulate_sixdof`).
+    horizontal laws the controller's own estimate (its current observer, or none) and the
+    diving law none; ``nominal``: the diving law's model (None: each vehicle's own, as in
+    :func:`simulate_sixdof`).
     """
 
     def __init__(self, mission: DepthMission, controller: ControllerConfig,
@@ -153,6 +156,8 @@ class SixDofBatch:
         declared = (0.0, 0.0) if self.declared is None else \
             (float(self.declared[0]), float(self.declared[1]))
         radius = float(mission.mission.final_radius)
+        law_input = INPUT_TRUTH if self.current_input else \
+            INPUT_OBSERVER if CurrentTracker(controller).enabled else INPUT_NONE
         return (vehicles, np.ascontiguousarray(self.initial[list(members)]), nominals, acts,
                 controller.law_parameters, final.law_parameters, loiter.law_parameters,
                 gain_parameters(self.diving),
@@ -164,7 +169,9 @@ class SixDofBatch:
                 radius + BALL_TOLERANCE,
                 tuple(float(b) for b in command_bounds(controller, self.limits)),
                 self.rows - 1, self.control_period, int(self.n_sub), plant_current,
-                law_current, self.current_input, declared, plants[0].actuators is not None,
+                law_current, law_input, observer_parameters(controller),
+                mission.mission.on_failure is FailureAction.SURFACE, declared,
+                plants[0].actuators is not None,
                 record, events, status)
 
     def group_size(self) -> int:
