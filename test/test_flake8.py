@@ -12,9 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
+import json
 from pathlib import Path
+import subprocess
+import sys
 
-from ament_flake8.main import main_with_errors
 import pytest
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
@@ -24,11 +26,19 @@ WORKSPACE_DIRS = ['build', 'install', 'log']
 
 @pytest.mark.flake8
 @pytest.mark.linter
-def test_flake8(monkeypatch):
+def test_flake8():
     # ament_flake8 walks the working directory to exclude dot and underscore folders (.venv,
-    # .git): run it from the package root, whatever directory pytest was started in.
-    monkeypatch.chdir(PACKAGE_ROOT)
-    rc, errors = main_with_errors(argv=[str(PACKAGE_ROOT), '--exclude', *WORKSPACE_DIRS])
+    # .git): run it from the package root, whatever directory pytest was started in. In a
+    # fresh interpreter: flake8 forks a pool of checkers, and a fork of this process, whose
+    # earlier tests started DDS and numba's worker threads, deadlocked in the child (CI hung).
+    code = ('import json, sys; from ament_flake8.main import main_with_errors; '
+            'rc, errors = main_with_errors(argv=sys.argv[1:]); '
+            'print(json.dumps([rc, errors]))')
+    proc = subprocess.run([sys.executable, '-c', code, str(PACKAGE_ROOT), '--exclude',
+                           *WORKSPACE_DIRS], cwd=PACKAGE_ROOT, capture_output=True,
+                          text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    rc, errors = json.loads(proc.stdout.strip().splitlines()[-1])
     assert rc == 0, \
         'Found %d code style errors / warnings:\n' % len(errors) + \
         '\n'.join(errors)

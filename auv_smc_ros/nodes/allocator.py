@@ -52,10 +52,10 @@ from auv_smc_ros.core.estimation.adaptation import (AdaptationConfig, adapted_ac
 from auv_smc_ros.core.model.actuators import allocate_for_state
 from auv_smc_ros.core.model.currents import declared_current
 from auv_smc_ros.core.model.manoeuvres import turning_radius
-from auv_smc_ros.core.model.vehicle import VehicleParams
-from auv_smc_ros.core.scenario.sections import flatten, unflatten
 from auv_smc_ros.core.model.sixdof_actuators import SixDofActuators
 from auv_smc_ros.core.model.sixdof_allocation import allocate_sixdof
+from auv_smc_ros.core.model.vehicle import VehicleParams
+from auv_smc_ros.core.scenario.sections import flatten, unflatten
 from auv_smc_ros.core.validation import OdometryGate
 from auv_smc_ros.nodes import diagnostics, qos
 from auv_smc_ros.nodes.actuator_io import (actuator_message, actuator_specs,

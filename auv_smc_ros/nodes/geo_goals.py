@@ -18,8 +18,8 @@ for a local goal. The altitude is checked (NaN, the message's "unspecified", or 
 +-:data:`~auv_smc_ros.core.guidance.geodetic.MAX_DATUM_ALTITUDE` m); on the 3-DOF plant it is
 not used (the horizontal position is taken at the datum's altitude), on the 6-DOF plant
 (``plant: 6dof``) a pose's depth is ``datum.altitude - altitude`` (:func:`goal_depths_of`; every
-altitude NaN: ``depth.planar_depth``), checked against the depth envelope as a local goal's. The header's frame id (WGS-84 is implied), the stamp
-and the orientation are not used.
+altitude NaN: ``depth.planar_depth``), checked against the depth envelope as a local goal's.
+The header's frame id (WGS-84 is implied), the stamp and the orientation are not used.
 
 Refusals (one logged line naming the field and the value; the mission in progress is kept and
 ``refused_goals`` counts it): no datum set (``datum.latitude`` or ``datum.longitude`` NaN: the

@@ -267,8 +267,8 @@ class Scenario:
         ``what`` names the user that flies the 3-DOF plant only (the nodes, the batch).
         """
         if self.plant_kind is PlantKind.SIX_DOF:
-            raise ConfigError(f'scenario {self.name}: plant 6dof is flown by simulate, mission and '
-                              f'campaign; {what} flies the 3-DOF plant (plant: 3dof, '
+            raise ConfigError(f'scenario {self.name}: plant 6dof is flown by simulate, mission '
+                              f'and campaign; {what} flies the 3-DOF plant (plant: 3dof, '
                               '--plant 3dof for a planar mission)')
         return self
 
