@@ -36,14 +36,34 @@ BEFORE_HANDLERS = ('auv_smc_ros/__init__.py', 'auv_smc_ros/nodes/__init__.py',
                    'auv_smc_ros/nodes/entry_points.py')
 
 
+def popen_as_from_a_terminal(*args, **kwargs) -> subprocess.Popen:
+    """
+    Start a process with SIGINT at its default disposition, as a shell in a terminal does.
+
+    A pytest run in the background of a non-interactive shell (``make test &``) inherits
+    SIGINT ignored, and an ignored disposition survives exec: a child's SIGINT before its
+    handlers exist would be lost, not a stop. Python's own handler in this process is reset to
+    the default by exec, so it is put in place for the start.
+    """
+    ignored = signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    if ignored:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        return subprocess.Popen(*args, **kwargs)
+    finally:
+        if ignored:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _start(name: str, log: Path) -> subprocess.Popen:
     """Start executable ``name`` as its console script does (in the log's directory)."""
     code = (f'import sys; from auv_smc_ros.nodes.entry_points import {name}; '
             f'sys.exit({name}())')
     with open(log, 'w') as out:
-        return subprocess.Popen([sys.executable, '-c', code, '--ros-args', '-r',
-                                 f'__node:=early_{name}_{os.getpid()}_{log.stem}'],
-                                stdout=out, stderr=subprocess.STDOUT, cwd=str(log.parent))
+        return popen_as_from_a_terminal(
+            [sys.executable, '-c', code, '--ros-args', '-r',
+             f'__node:=early_{name}_{os.getpid()}_{log.stem}'],
+            stdout=out, stderr=subprocess.STDOUT, cwd=str(log.parent))
 
 
 def _importing(process: subprocess.Popen) -> bool:

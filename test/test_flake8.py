@@ -17,6 +17,9 @@ from pathlib import Path
 import subprocess
 import sys
 
+# The linter this test runs in a child interpreter: imported here too, so that a venv without
+# it fails at collection (and package.xml's test_depend on it is seen as used).
+import ament_flake8.main  # noqa: F401
 import pytest
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]

@@ -85,13 +85,17 @@ NODE_TOPICS = {
     'supervisor': {'plan': 'nav_msgs/msg/Path', 'markers': 'visualization_msgs/msg/MarkerArray',
                    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
                    'odom': 'nav_msgs/msg/Odometry', 'waypoints': 'nav_msgs/msg/Path',
-                   'goal_pose': 'geometry_msgs/msg/PoseStamped'},
+                   'goal_pose': 'geometry_msgs/msg/PoseStamped',
+                   'failure_action': 'std_msgs/msg/String',
+                   'goal_geo': 'geographic_msgs/msg/GeoPoseStamped',
+                   'waypoints_geo': 'geographic_msgs/msg/GeoPath'},
     'controller': {'wrench_cmd': 'geometry_msgs/msg/WrenchStamped',
                    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
                    'odom': 'nav_msgs/msg/Odometry', 'plan': 'nav_msgs/msg/Path',
                    'current_input': 'geometry_msgs/msg/TwistStamped',
                    'control_tick': 'sensor_msgs/msg/TimeReference',
-                   'plan_in_force': 'sensor_msgs/msg/TimeReference'},
+                   'plan_in_force': 'sensor_msgs/msg/TimeReference',
+                   'failure_action': 'std_msgs/msg/String'},
 }
 
 
