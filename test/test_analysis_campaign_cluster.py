@@ -13,7 +13,6 @@ from pathlib import Path
 import signal
 import socket
 import sys
-import time
 
 from auv_smc_ros.analysis import campaign as campaign_module
 from auv_smc_ros.analysis import campaign_store, executors
@@ -123,41 +122,46 @@ def test_the_local_cluster_listens_on_loopback_only(local_cluster):
     assert {address.ip for address in listening} == {'127.0.0.1'}, listening
 
 
-def test_a_worker_killed_mid_campaign_loses_nothing(near_dp):
-    # Chunks long enough that a worker is still busy when the first result comes back (at
-    # 10 s of flight each, a quiet machine had finished all eight by then).
-    config = _config(near_dp, cases=('none',), runs=8, chunk=1, duration=80.0)
+def _kill_the_first_worker_on_seed_9(task):
+    """Run a chunk; the first worker given the chunk of seed 9 kills itself mid-chunk."""
+    marker = Path(os.environ['AUV_SMC_ROS_TEST_KILL_MARKER'])
+    if task.seeds[0] == 9:
+        try:
+            with open(marker, 'x') as out:     # only the first: the retry runs it
+                out.write(str(os.getpid()))
+        except FileExistsError:
+            pass
+        else:
+            os.kill(os.getpid(), signal.SIGKILL)
+    from auv_smc_ros.analysis.campaign import run_chunk
+    return run_chunk(task)
+
+
+def test_a_worker_killed_mid_campaign_loses_nothing(near_dp, tmp_path, monkeypatch):
+    # A worker dies while it flies a chunk (it kills itself on the chunk of seed 9, the first
+    # time: deterministic, where killing a worker seen busy from the progress callback raced
+    # with the results coming back in a batch). The chunk is run again elsewhere: the tables
+    # equal one chunk's, every run counted once.
+    import cloudpickle
+    config = _config(near_dp, cases=('none',), runs=8, chunk=1, duration=10.0)
     expected = _tables(run_campaign(_config(near_dp, cases=('none',), runs=8, chunk=8,
-                                            duration=80.0)))
+                                            duration=10.0)))
+    marker = tmp_path / 'killed.pid'
+    monkeypatch.setenv('AUV_SMC_ROS_TEST_KILL_MARKER', str(marker))
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    monkeypatch.setattr(campaign_module, 'run_chunk', _kill_the_first_worker_on_seed_9)
     runner = DaskRunner(workers=2)
     try:
         before = runner.worker_pids()
-        killed = []
         seen = []
-
-        def kill_a_busy_worker(done, total, label):
-            seen.append(done)
-            if done and not killed:
-                # The chunks take the same time, so both workers may have just finished one:
-                # wait (at most 5 s) for the scheduler to hand out the next.
-                # Results may come back in a batch with every worker idle: then try again at
-                # the next result (the test fails below if no result ever found one busy).
-                deadline = time.monotonic() + 5.0
-                busy = []
-                while not busy and time.monotonic() < deadline:
-                    busy = [a for a, keys in runner.client.processing().items() if keys]
-                    if not busy:
-                        time.sleep(0.01)
-                if not busy:
-                    return
-                os.kill(before[busy[0]], signal.SIGKILL)
-                killed.append(before[busy[0]])
-
-        result = run_campaign(config, progress=kill_a_busy_worker, runner=runner)
+        result = run_campaign(config, progress=lambda done, total, label: seen.append(done),
+                              runner=runner)
         after = runner.worker_pids()
     finally:
         runner.close()
-    assert killed and killed[0] not in after.values()
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    killed = int(marker.read_text())
+    assert killed in before.values() and killed not in after.values()
     assert _tables(result) == expected
     # Every run counted once: one progress step per chunk, each run in the table once.
     assert seen == list(range(9))
