@@ -35,8 +35,9 @@ from typing import ClassVar, Optional
 
 from auv_smc_ros.core.errors import ConfigError
 from auv_smc_ros.core.model.currents import body_current
-from auv_smc_ros.core.model.vehicle import (ArrayLike, PlantParams, relative_forces, stack_last,
-                                            STATE_SIZE, VehicleParams)
+from auv_smc_ros.core.model.vehicle import (add_disturbance, ArrayLike, PlantParams,
+                                            relative_forces, stack_last, STATE_SIZE,
+                                            VehicleParams)
 import numpy as np
 
 #: The fields a TrueVehicle adds, with their neutral values (the plant of eq. (2)).
@@ -167,16 +168,8 @@ def true_dynamics(t: float, x: np.ndarray, tau: np.ndarray, params: PlantParams,
     if tau_v is not None:
         v_dot = v_dot + vp.M2 * tau_v
     disturbance = params.disturbance
-    if disturbance is not None:
-        components = getattr(disturbance, 'components', None)
-        if components is not None:
-            d1, d2, d3 = components(t, x, cos_psi, sin_psi)
-        else:
-            d = disturbance(t, x)
-            d1, d2, d3 = d[..., 0], d[..., 1], d[..., 2]
-        u_dot = u_dot + d1
-        v_dot = v_dot + d2
-        r_dot = r_dot + d3
+    u_dot, v_dot, r_dot = add_disturbance(disturbance, t, x, cos_psi, sin_psi, u_dot, v_dot,
+                                          r_dot)
     derivative = (u * cos_psi - v * sin_psi, u * sin_psi + v * cos_psi, r, u_dot, v_dot, r_dot)
     if x.ndim == 1:
         return stack_last(derivative)

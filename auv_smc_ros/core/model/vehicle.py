@@ -290,6 +290,25 @@ def _relative_kinetics(vp: VehicleParams, u, v, r, tau_u, tau_r, current_body):
     return vp.M1 * (force_x + tau_u), vp.M2 * force_y, vp.M3 * (moment_n + tau_r)
 
 
+def add_disturbance(disturbance, t: float, x: np.ndarray, cos_psi, sin_psi, u_dot, v_dot,
+                    r_dot):
+    """
+    Return ``(u_dot, v_dot, r_dot)`` with the disturbance accelerations added (none: as given).
+
+    The built-in cases give ``components(t, x, cos_psi, sin_psi)`` (no second cos/sin, no
+    array); any other callable returns ``(..., 3)``.
+    """
+    if disturbance is None:
+        return u_dot, v_dot, r_dot
+    components = getattr(disturbance, 'components', None)
+    if components is not None:
+        d1, d2, d3 = components(t, x, cos_psi, sin_psi)
+    else:
+        d = disturbance(t, x)
+        d1, d2, d3 = d[..., 0], d[..., 1], d[..., 2]
+    return u_dot + d1, v_dot + d2, r_dot + d3
+
+
 def dynamics(t: float, x: np.ndarray, tau: np.ndarray, params: PlantParams,
              out: Optional[np.ndarray] = None) -> np.ndarray:
     """
@@ -338,16 +357,8 @@ def dynamics(t: float, x: np.ndarray, tau: np.ndarray, params: PlantParams,
     if len(tau) > 2:
         v_dot = v_dot + vp.M2 * float(tau[2])
     disturbance = params.disturbance
-    if disturbance is not None:
-        components = getattr(disturbance, 'components', None)
-        if components is not None:   # the built-in cases: no second cos/sin, no array
-            d1, d2, d3 = components(t, x, cos_psi, sin_psi)
-        else:
-            d = disturbance(t, x)
-            d1, d2, d3 = d[..., 0], d[..., 1], d[..., 2]
-        u_dot = u_dot + d1
-        v_dot = v_dot + d2
-        r_dot = r_dot + d3
+    u_dot, v_dot, r_dot = add_disturbance(disturbance, t, x, cos_psi, sin_psi, u_dot, v_dot,
+                                          r_dot)
     return stack_last((u * cos_psi - v * sin_psi, u * sin_psi + v * cos_psi, r,
                        u_dot, v_dot, r_dot))
 
